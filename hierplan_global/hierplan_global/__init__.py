@@ -1,0 +1,1 @@
+"""hierplan global planner nodes: known-map triangulation planner and unknown-map incremental grid planner."""

@@ -1,0 +1,1 @@
+"""hierplan mid-level planner node: receding-horizon B-spline trajectories inside convex feasible sets."""

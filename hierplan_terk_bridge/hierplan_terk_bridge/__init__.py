@@ -1,0 +1,1 @@
+"""hierplan TeRK bridge: wheel speeds to Qwerk motor commands over ZeroC Ice, and a Qwerk emulator."""

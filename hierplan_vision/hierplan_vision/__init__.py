@@ -1,0 +1,1 @@
+"""hierplan overhead-camera nodes: simulated camera and localiser for the robot and the obstacles."""

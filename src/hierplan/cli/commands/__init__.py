@@ -1,0 +1,1 @@
+"""Subcommands of ``./hierplan``; each module defines ``register(subparsers)``."""

@@ -1,0 +1,15 @@
+"""Planar geometry: convex polygons in vertex and half-plane form."""
+
+from __future__ import annotations
+
+from hierplan.geometry.errors import GeometryError, PolygonError
+from hierplan.geometry.polygon import ConvexPolygon, halfplanes, is_convex, signed_area
+
+__all__ = [
+    "ConvexPolygon",
+    "GeometryError",
+    "PolygonError",
+    "halfplanes",
+    "is_convex",
+    "signed_area",
+]

@@ -1,0 +1,171 @@
+"""Convex polygons, stored counter-clockwise, with their half-plane form ``A x <= b``.
+
+Coordinates are metres in the ``map`` frame.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from hierplan.geometry.errors import PolygonError
+
+__all__ = ["ConvexPolygon", "halfplanes", "is_convex", "signed_area"]
+
+FloatArray = NDArray[np.float64]
+
+#: Relative tolerance for collinearity and convexity tests (scaled by the polygon size).
+_REL_TOL = 1e-9
+
+
+def signed_area(vertices: ArrayLike) -> float:
+    """Return the signed area (m^2) of a simple polygon: positive when counter-clockwise."""
+    v = np.asarray(vertices, dtype=np.float64)
+    x, y = v[:, 0], v[:, 1]
+    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))
+
+
+def _turns(v: FloatArray) -> FloatArray:
+    """Cross products of consecutive edges; all >= 0 for a convex counter-clockwise polygon."""
+    e = np.roll(v, -1, axis=0) - v
+    en = np.roll(e, -1, axis=0)
+    return np.asarray(e[:, 0] * en[:, 1] - e[:, 1] * en[:, 0], dtype=np.float64)
+
+
+def is_convex(vertices: ArrayLike) -> bool:
+    """Whether the vertex loop (either orientation) is a simple, strictly positive-area convex polygon.
+
+    Collinear vertices are tolerated. A loop that winds around more than once (a star) is
+    rejected even though all its turns have one sign.
+    """
+    v = np.asarray(vertices, dtype=np.float64)
+    if v.ndim != 2 or v.shape[0] < 3 or v.shape[1] != 2 or not np.all(np.isfinite(v)):
+        return False
+    area = signed_area(v)
+    scale = float(np.ptp(v, axis=0).max())
+    if scale <= 0.0 or abs(area) <= _REL_TOL * scale * scale:
+        return False
+    if area < 0:
+        v = v[::-1]
+    t = _turns(v)
+    if np.any(t < -_REL_TOL * scale * scale):
+        return False
+    # Total turning must be exactly one revolution: reject self-overlapping loops.
+    e = np.roll(v, -1, axis=0) - v
+    e = e[np.hypot(e[:, 0], e[:, 1]) > _REL_TOL * scale]
+    ang = np.arctan2(e[:, 1], e[:, 0])
+    d = np.mod(np.diff(np.concatenate([ang, ang[:1]])) + np.pi, 2 * np.pi) - np.pi
+    return bool(abs(float(d.sum()) - 2 * np.pi) < 1e-6)
+
+
+def halfplanes(ccw_vertices: ArrayLike) -> tuple[FloatArray, FloatArray]:
+    """Half-plane form of a convex counter-clockwise polygon.
+
+    Returns ``(A, b)`` with one row per edge, each row of ``A`` a unit outward normal, so that
+    ``A @ p - b`` is the signed distance (m) of ``p`` beyond each edge line; ``p`` is inside iff
+    ``A @ p <= b`` holds row-wise.
+    """
+    v = np.asarray(ccw_vertices, dtype=np.float64)
+    e = np.roll(v, -1, axis=0) - v
+    n = np.column_stack([e[:, 1], -e[:, 0]])
+    norm = np.hypot(n[:, 0], n[:, 1])
+    keep = norm > 0
+    A = n[keep] / norm[keep, None]
+    b = np.einsum("ij,ij->i", A, v[keep])
+    return A, b
+
+
+def _drop_collinear(v: FloatArray) -> FloatArray:
+    scale = float(np.ptp(v, axis=0).max())
+    # Remove repeated vertices first, then vertices whose two edges are collinear.
+    d = np.hypot(*(np.roll(v, -1, axis=0) - v).T)
+    v = v[d > _REL_TOL * scale]
+    while v.shape[0] > 3:
+        t = _turns(v)
+        # _turns[i] is the turn at vertex i+1
+        flat = np.abs(t) <= _REL_TOL * scale * scale
+        if not flat.any():
+            break
+        i = int(np.argmax(flat))
+        v = np.delete(v, (i + 1) % v.shape[0], axis=0)
+    return v
+
+
+@dataclass(frozen=True)
+class ConvexPolygon:
+    """A convex polygon with counter-clockwise ``vertices`` (n x 2, metres) and ``A x <= b``.
+
+    Build one with :meth:`from_vertices`, which validates and normalises the input.
+    """
+
+    vertices: FloatArray
+    A: FloatArray = field(repr=False)
+    b: FloatArray = field(repr=False)
+
+    @classmethod
+    def from_vertices(cls, vertices: ArrayLike | Sequence[Sequence[float]]) -> ConvexPolygon:
+        """Validate a vertex loop in either orientation and return it counter-clockwise.
+
+        Raises:
+            PolygonError: fewer than 3 vertices, a non-finite coordinate, zero area, a
+                self-intersecting or a non-convex loop.
+        """
+        try:
+            v = np.array(vertices, dtype=np.float64)
+        except (TypeError, ValueError) as exc:
+            raise PolygonError(f"vertices are not numbers: {exc}") from exc
+        if v.ndim != 2 or v.shape[1] != 2:
+            raise PolygonError(f"vertices must be a list of [x, y] pairs, got shape {v.shape}")
+        if v.shape[0] < 3:
+            raise PolygonError(f"a polygon needs at least 3 vertices, got {v.shape[0]}")
+        if not np.all(np.isfinite(v)):
+            raise PolygonError("a vertex coordinate is NaN or infinite")
+        if v.shape[0] > 3 and np.allclose(v[0], v[-1]):
+            v = v[:-1]  # closed loop given explicitly
+        scale = float(np.ptp(v, axis=0).max())
+        if scale <= 0.0 or abs(signed_area(v)) <= _REL_TOL * scale * scale:
+            raise PolygonError("the polygon has zero area (collinear, repeated or self-intersecting vertices)")
+        if not is_convex(v):
+            raise PolygonError("the polygon is not convex or is self-intersecting")
+        if signed_area(v) < 0:
+            v = v[::-1].copy()
+        v = _drop_collinear(v)
+        A, b = halfplanes(v)
+        return cls(vertices=v, A=A, b=b)
+
+    @property
+    def area(self) -> float:
+        """Area in m^2 (positive)."""
+        return signed_area(self.vertices)
+
+    @property
+    def centroid(self) -> FloatArray:
+        """Area centroid (m)."""
+        v = self.vertices
+        x, y = v[:, 0], v[:, 1]
+        xn, yn = np.roll(x, -1), np.roll(y, -1)
+        c = x * yn - xn * y
+        a = 0.5 * c.sum()
+        return np.array([((x + xn) * c).sum() / (6 * a), ((y + yn) * c).sum() / (6 * a)])
+
+    def contains(self, point: ArrayLike, tol: float = 1e-9) -> bool:
+        """Whether ``point`` (m) lies inside or within ``tol`` metres of the boundary."""
+        p = np.asarray(point, dtype=np.float64)
+        return bool(np.all(self.A @ p <= self.b + tol))
+
+    def margin(self, point: ArrayLike) -> float:
+        """Signed distance (m) from ``point`` to the boundary: positive inside (exact for convex)."""
+        p = np.asarray(point, dtype=np.float64)
+        inside = float(np.min(self.b - self.A @ p))
+        if inside >= 0:
+            return inside
+        # Outside: Euclidean distance to the nearest edge segment.
+        v = self.vertices
+        w = np.roll(v, -1, axis=0)
+        e = w - v
+        t = np.clip(np.einsum("ij,ij->i", p - v, e) / np.einsum("ij,ij->i", e, e), 0.0, 1.0)
+        d = np.hypot(*(v + t[:, None] * e - p).T)
+        return -float(d.min())

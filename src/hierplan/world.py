@@ -1,0 +1,299 @@
+"""The world file: a YAML description of the field, the robot, start, goal and obstacles (SI units).
+
+Format (every length in metres, angles in radians, speeds in m/s)::
+
+    name: paper-known                 # optional
+    field: [3.6576, 2.4384]           # width, height; the field is [0, w] x [0, h] in frame map
+    robot: {radius: 0.09, wheel_radius: 0.0254, wheel_separation: 0.1397,
+            max_wheel_speed: 0.1524, min_wheel_speed: 0.0}   # rim speeds
+    start: [0.25, 0.25, 0.0]          # x, y, heading
+    goal: [3.4, 2.19]                 # x, y
+    obstacles:                        # convex polygons, vertices in either orientation
+      - [[0.9, 1.16], [0.79, 1.22], [0.72, 1.44], [0.96, 1.58]]
+    unknown: {grid_cells: [50, 50], sensor_horizon: 10}   # optional: unknown-map scenario
+
+:func:`load_world` refuses every malformed file with a :class:`WorldError` naming the key and
+the fault.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from hierplan.errors import HierplanError
+from hierplan.geometry import ConvexPolygon, PolygonError
+
+__all__ = [
+    "BUNDLED_WORLDS",
+    "Robot",
+    "UnknownSettings",
+    "World",
+    "WorldError",
+    "bundled_world_path",
+    "load_world",
+    "parse_world",
+    "world_to_dict",
+]
+
+#: Worlds shipped with hierplan, by name.
+BUNDLED_WORLDS = ("paper_known", "paper_unknown")
+
+
+class WorldError(HierplanError):
+    """A world file is missing, unreadable or malformed; the message names the key and fault."""
+
+
+@dataclass(frozen=True)
+class Robot:
+    """Differential-drive robot geometry and wheel limits (metres, m/s rim speed)."""
+
+    radius: float = 0.09
+    wheel_radius: float = 0.0254
+    wheel_separation: float = 0.1397
+    max_wheel_speed: float = 0.1524
+    min_wheel_speed: float = 0.0
+
+
+@dataclass(frozen=True)
+class UnknownSettings:
+    """Settings of the unknown-environment scenario: grid size in cells and sensor horizon."""
+
+    grid_cells: tuple[int, int] = (50, 50)
+    sensor_horizon: int = 10
+
+
+@dataclass(frozen=True)
+class World:
+    """A validated world. Obstacles are :class:`ConvexPolygon` (counter-clockwise)."""
+
+    field_size: tuple[float, float]
+    robot: Robot
+    start: tuple[float, float, float]
+    goal: tuple[float, float]
+    obstacles: tuple[ConvexPolygon, ...]
+    name: str = "world"
+    unknown: UnknownSettings | None = None
+    obstacle_ids: tuple[int, ...] = field(default=())
+
+    @property
+    def width(self) -> float:
+        """Field width (m), along x."""
+        return self.field_size[0]
+
+    @property
+    def height(self) -> float:
+        """Field height (m), along y."""
+        return self.field_size[1]
+
+    def collisions(self) -> list[str]:
+        """Describe every way start or goal touches an obstacle (closer than the robot radius).
+
+        Returns human-readable messages; empty when start and goal are clear.
+        """
+        out: list[str] = []
+        for label, p in (("start", self.start[:2]), ("goal", self.goal)):
+            for oid, poly in zip(self.obstacle_ids, self.obstacles, strict=True):
+                m = -poly.margin(p)  # distance from the obstacle, negative inside
+                if m < self.robot.radius:
+                    depth = self.robot.radius - m
+                    out.append(
+                        f"{label} ({p[0]:.3f}, {p[1]:.3f}) is {depth:.3f} m inside obstacle {oid} "
+                        f"grown by the robot radius {self.robot.radius:.3f} m"
+                    )
+            x, y = p
+            edge = min(x, y, self.width - x, self.height - y)
+            if edge < self.robot.radius:
+                out.append(
+                    f"{label} ({x:.3f}, {y:.3f}) is {self.robot.radius - edge:.3f} m too close to the "
+                    f"field boundary for the robot radius {self.robot.radius:.3f} m"
+                )
+        return out
+
+
+_TOP_KEYS = {"name", "field", "robot", "start", "goal", "obstacles", "unknown", "description"}
+_ROBOT_KEYS = set(Robot.__dataclass_fields__)
+
+
+def _number(value: Any, key: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise WorldError(f"{key}: expected a number, got {type(value).__name__} {value!r}")
+    x = float(value)
+    if not math.isfinite(x):
+        raise WorldError(f"{key}: must be finite, got {value!r}")
+    return x
+
+
+def _vector(value: Any, key: str, n: int) -> tuple[float, ...]:
+    if not isinstance(value, list | tuple):
+        raise WorldError(f"{key}: expected a list of {n} numbers, got {type(value).__name__}")
+    if len(value) != n:
+        raise WorldError(f"{key}: expected {n} numbers, got {len(value)}")
+    return tuple(_number(v, f"{key}[{i}]") for i, v in enumerate(value))
+
+
+def _require(data: Mapping[str, Any], key: str, where: str = "") -> Any:
+    if key not in data:
+        raise WorldError(f"{where}{key}: missing required key")
+    return data[key]
+
+
+def parse_world(data: Any, name: str = "world") -> World:
+    """Validate a world given as parsed YAML (a mapping) and return a :class:`World`.
+
+    Raises:
+        WorldError: naming the key and the fault for every malformed entry.
+    """
+    if not isinstance(data, Mapping):
+        raise WorldError(f"world: expected a mapping at the top level, got {type(data).__name__}")
+    unknown_keys = sorted(set(map(str, data)) - _TOP_KEYS)
+    if unknown_keys:
+        raise WorldError(
+            f"{unknown_keys[0]}: unknown key (allowed: {', '.join(sorted(_TOP_KEYS))})"
+        )
+
+    w, h = _vector(_require(data, "field"), "field", 2)
+    if w <= 0 or h <= 0:
+        raise WorldError(f"field: width and height must be positive, got [{w}, {h}]")
+
+    robot_raw = data.get("robot", {})
+    if not isinstance(robot_raw, Mapping):
+        raise WorldError(f"robot: expected a mapping, got {type(robot_raw).__name__}")
+    bad = sorted(set(map(str, robot_raw)) - _ROBOT_KEYS)
+    if bad:
+        raise WorldError(f"robot.{bad[0]}: unknown key (allowed: {', '.join(sorted(_ROBOT_KEYS))})")
+    rvals = {k: _number(v, f"robot.{k}") for k, v in robot_raw.items()}
+    robot = Robot(**rvals)
+    for k in ("radius", "wheel_radius", "wheel_separation", "max_wheel_speed"):
+        if getattr(robot, k) <= 0:
+            raise WorldError(f"robot.{k}: must be positive, got {getattr(robot, k)}")
+    if robot.min_wheel_speed < 0:
+        raise WorldError(
+            f"robot.min_wheel_speed: must be >= 0 (the wheels cannot reverse), "
+            f"got {robot.min_wheel_speed}"
+        )
+    if robot.min_wheel_speed > robot.max_wheel_speed:
+        raise WorldError(
+            f"robot.min_wheel_speed: {robot.min_wheel_speed} is above "
+            f"robot.max_wheel_speed {robot.max_wheel_speed}"
+        )
+
+    start_raw = _require(data, "start")
+    if isinstance(start_raw, list | tuple) and len(start_raw) == 2:
+        start = (*_vector(start_raw, "start", 2), 0.0)
+    else:
+        start = _vector(start_raw, "start", 3)
+    goal = _vector(_require(data, "goal"), "goal", 2)
+    for label, (x, y) in (("start", start[:2]), ("goal", goal)):
+        if not (0.0 <= x <= w and 0.0 <= y <= h):
+            raise WorldError(f"{label}: ({x}, {y}) is outside the field [0, {w}] x [0, {h}]")
+
+    obs_raw = data.get("obstacles", [])
+    if obs_raw is None:
+        obs_raw = []
+    if not isinstance(obs_raw, list):
+        raise WorldError(f"obstacles: expected a list of polygons, got {type(obs_raw).__name__}")
+    polys: list[ConvexPolygon] = []
+    for i, poly in enumerate(obs_raw):
+        key = f"obstacles[{i}]"
+        if not isinstance(poly, list):
+            raise WorldError(
+                f"{key}: expected a list of [x, y] vertices, got {type(poly).__name__}"
+            )
+        verts = [_vector(p, f"{key}[{j}]", 2) for j, p in enumerate(poly)]
+        try:
+            polys.append(ConvexPolygon.from_vertices(verts))
+        except PolygonError as exc:
+            raise WorldError(f"{key}: {exc}") from exc
+
+    unknown: UnknownSettings | None = None
+    if "unknown" in data:
+        u = data["unknown"]
+        if not isinstance(u, Mapping):
+            raise WorldError(f"unknown: expected a mapping, got {type(u).__name__}")
+        extra = sorted(set(map(str, u)) - {"grid_cells", "sensor_horizon"})
+        if extra:
+            raise WorldError(
+                f"unknown.{extra[0]}: unknown key (allowed: grid_cells, sensor_horizon)"
+            )
+        cells = _vector(u.get("grid_cells", [50, 50]), "unknown.grid_cells", 2)
+        horizon = _number(u.get("sensor_horizon", 10), "unknown.sensor_horizon")
+        if any(c < 2 or c != int(c) for c in cells):
+            raise WorldError(f"unknown.grid_cells: expected two integers >= 2, got {list(cells)}")
+        if horizon < 1 or horizon != int(horizon):
+            raise WorldError(f"unknown.sensor_horizon: expected an integer >= 1, got {horizon}")
+        unknown = UnknownSettings(
+            grid_cells=(int(cells[0]), int(cells[1])), sensor_horizon=int(horizon)
+        )
+
+    wname = data.get("name", name)
+    if not isinstance(wname, str):
+        raise WorldError(f"name: expected a string, got {type(wname).__name__}")
+    return World(
+        field_size=(w, h),
+        robot=robot,
+        start=(start[0], start[1], start[2]),
+        goal=(goal[0], goal[1]),
+        obstacles=tuple(polys),
+        name=wname,
+        unknown=unknown,
+        obstacle_ids=tuple(range(len(polys))),
+    )
+
+
+def bundled_world_path(name: str) -> Path:
+    """Path of a bundled world (see :data:`BUNDLED_WORLDS`).
+
+    Raises:
+        WorldError: no bundled world has that name.
+    """
+    if name not in BUNDLED_WORLDS:
+        raise WorldError(f"no bundled world {name!r} (have: {', '.join(BUNDLED_WORLDS)})")
+    return Path(str(resources.files("hierplan") / "worlds" / f"{name}.yaml"))
+
+
+def load_world(path: str | Path) -> World:
+    """Read and validate a world file; a bare bundled name (``paper_known``) also works.
+
+    Raises:
+        WorldError: the file is missing, unreadable, not YAML, or malformed.
+    """
+    p = Path(path)
+    if not p.exists() and str(path) in BUNDLED_WORLDS:
+        p = bundled_world_path(str(path))
+    try:
+        text = p.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise WorldError(f"{p}: no such world file") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise WorldError(f"{p}: cannot read: {exc}") from exc
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise WorldError(f"{p}: not valid YAML: {exc}") from exc
+    return parse_world(data, name=p.stem)
+
+
+def world_to_dict(world: World) -> dict[str, Any]:
+    """The world as plain data in the file format (obstacles counter-clockwise)."""
+    out: dict[str, Any] = {
+        "name": world.name,
+        "field": list(world.field_size),
+        "robot": {k: getattr(world.robot, k) for k in Robot.__dataclass_fields__},
+        "start": list(world.start),
+        "goal": list(world.goal),
+        "obstacles": [np.round(p.vertices, 6).tolist() for p in world.obstacles],
+    }
+    if world.unknown is not None:
+        out["unknown"] = {
+            "grid_cells": list(world.unknown.grid_cells),
+            "sensor_horizon": world.unknown.sensor_horizon,
+        }
+    return out
