@@ -9,6 +9,10 @@ cd "$ROOT"
 VENV="$ROOT/.venv"
 STAMPS="$VENV/.hierplan-stamps"
 PY_WANT="${HIERPLAN_PYTHON:-python3.11}"
+# One setup at a time on this checkout (parallel `make` runs would clash in build/).
+exec 9>"${TMPDIR:-/tmp}/hierplan-setup-$(echo "$ROOT" | sha256sum | cut -c1-12).lock"
+flock 9
+
 PACKAGES=(hierplan_msgs hierplan_global hierplan_mid hierplan_vision hierplan_terk_bridge)
 
 step() { printf '\033[1m[setup]\033[0m %s\n' "$*"; }
@@ -75,7 +79,7 @@ else
   export AMENT_PREFIX_PATH="$VENV${AMENT_PREFIX_PATH:+:$AMENT_PREFIX_PATH}"
   export PYTHONWARNINGS="ignore"
   "$VENV/bin/colcon" --log-base log build \
-    --base-paths "${PACKAGES[@]}" \
+    --base-paths "${PACKAGES[@]}" --symlink-install \
     --metas colcon.meta \
     --event-handlers console_cohesion- summary+ status- \
     --cmake-args -DPython3_EXECUTABLE="$VENV/bin/python" -DPYTHON_EXECUTABLE="$VENV/bin/python" \

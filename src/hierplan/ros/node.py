@@ -1,0 +1,73 @@
+"""The common run loop of hierplan nodes and a status publisher."""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import rclpy
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.node import Node
+
+from hierplan.ros.qos import STATUS
+
+__all__ = ["StatusPublisher", "run_node"]
+
+
+class StatusPublisher:
+    """Publishes ``hierplan_msgs/PlannerStatus`` on ``planner_status`` when the code or message
+    changes (and on :meth:`republish`), and logs each change once."""
+
+    def __init__(self, node: Node, topic: str = "planner_status") -> None:
+        from hierplan_msgs.msg import PlannerStatus
+
+        self._node = node
+        self._type = PlannerStatus
+        self._pub = node.create_publisher(PlannerStatus, topic, STATUS)
+        self._last: tuple[int, str] | None = None
+
+    def set(self, code: int, message: str = "") -> None:
+        """Report ``code`` (a ``PlannerStatus`` constant) with a human-readable message."""
+        if self._last == (code, message):
+            return
+        self._last = (code, message)
+        log = self._node.get_logger()
+        (log.info if code == self._type.OK else log.warning)(f"status {code}: {message}")
+        self.republish()
+
+    def republish(self) -> None:
+        """Publish the current status again (e.g. periodically)."""
+        if self._last is None:
+            return
+        msg = self._type()
+        msg.header.stamp = self._node.get_clock().now().to_msg()
+        msg.node = self._node.get_fully_qualified_name()
+        msg.code, msg.message = self._last
+        self._pub.publish(msg)
+
+
+def run_node(
+    factory: Callable[[], Node], args: Sequence[str] | None = None, threads: int = 2
+) -> None:
+    """Init rclpy, spin the node on a multi-threaded executor, shut down cleanly (Jazzy).
+
+    Ctrl-C (SIGINT) and an external shutdown end the spin; ``on_shutdown()`` of the node, when it
+    has one, runs before the node is destroyed (e.g. to send MotorOff).
+    """
+    rclpy.init(args=list(args) if args is not None else sys.argv)
+    node: Any = None
+    try:
+        node = factory()
+        executor = MultiThreadedExecutor(num_threads=threads)
+        executor.add_node(node)
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            hook = getattr(node, "on_shutdown", None)
+            if callable(hook):
+                hook()
+            node.destroy_node()
+        rclpy.try_shutdown()
