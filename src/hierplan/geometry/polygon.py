@@ -127,7 +127,9 @@ class ConvexPolygon:
             v = v[:-1]  # closed loop given explicitly
         scale = float(np.ptp(v, axis=0).max())
         if scale <= 0.0 or abs(signed_area(v)) <= _REL_TOL * scale * scale:
-            raise PolygonError("the polygon has zero area (collinear, repeated or self-intersecting vertices)")
+            raise PolygonError(
+                "the polygon has zero area (collinear, repeated or self-intersecting vertices)"
+            )
         if not is_convex(v):
             raise PolygonError("the polygon is not convex or is self-intersecting")
         if signed_area(v) < 0:
