@@ -1,0 +1,70 @@
+"""The TeRK/Qwerk layer: wheel speeds to Qwerk motor commands over ZeroC Ice, and its emulator.
+
+- :mod:`hierplan.terk.motor` -- rim speed <-> encoder ticks, command validation and clamping.
+- :mod:`hierplan.terk.physics` -- the emulator's motors (acceleration ramps) and kinematics.
+- :mod:`hierplan.terk.ice` -- the Slice (``qwerk.ice``), marshalling, client and server.
+"""
+
+from __future__ import annotations
+
+from hierplan.terk.errors import TerkCommandError, TerkConfigError, TerkConnectionError, TerkError
+from hierplan.terk.ice import (
+    DEFAULT_HOST,
+    DEFAULT_IDENTITY,
+    DEFAULT_PORT,
+    DEFAULT_TIMEOUT,
+    MotorClient,
+    MotorServer,
+    from_ice,
+    load_slice,
+    proxy_string,
+    to_ice,
+)
+from hierplan.terk.motor import (
+    DEFAULT_ACCELERATION,
+    DEFAULT_TICKS_PER_REVOLUTION,
+    NUM_PORTS,
+    DriveConfig,
+    MotorCommandData,
+    MotorMode,
+    SanitizedSpeeds,
+    command_problems,
+    off_command,
+    sanitize_wheel_speeds,
+    speed_command,
+    wheel_targets,
+)
+from hierplan.terk.physics import EmulatorStep, MotorState, QwerkModel, disc_collision
+
+__all__ = [
+    "DEFAULT_ACCELERATION",
+    "DEFAULT_HOST",
+    "DEFAULT_IDENTITY",
+    "DEFAULT_PORT",
+    "DEFAULT_TICKS_PER_REVOLUTION",
+    "DEFAULT_TIMEOUT",
+    "NUM_PORTS",
+    "DriveConfig",
+    "EmulatorStep",
+    "MotorClient",
+    "MotorCommandData",
+    "MotorMode",
+    "MotorServer",
+    "MotorState",
+    "QwerkModel",
+    "SanitizedSpeeds",
+    "TerkCommandError",
+    "TerkConfigError",
+    "TerkConnectionError",
+    "TerkError",
+    "command_problems",
+    "disc_collision",
+    "from_ice",
+    "load_slice",
+    "off_command",
+    "proxy_string",
+    "sanitize_wheel_speeds",
+    "speed_command",
+    "to_ice",
+    "wheel_targets",
+]

@@ -1,0 +1,178 @@
+"""The Qwerk emulator's physics: four motors with acceleration limits driving the TeRK robot.
+
+Each motor port tracks an encoder velocity (ticks/s) and position (ticks). A speed command sets
+the port's target velocity and acceleration; on every step the velocity moves toward the target
+by at most ``acceleration * dt`` (the motor ramp a Qwerk applies). Position mode drives toward
+the target position at the commanded speed. MotorOff ramps the wheel to rest at the port's last
+acceleration (a small robot on carpet does not coast far).
+
+The two drive ports give rim speeds; the pose follows the exact-arc kinematics of
+:func:`hierplan.kinematics.step` (paper Eqs. 6-8), with the mean rim speed over the step. Optional
+wheel slip (a fraction of the rim speed lost) and Gaussian wheel noise (m/s, only while a wheel
+turns) come from a seeded generator, so a run repeats exactly.
+
+A step that would bring the robot disc into contact with an obstacle or the field edge is not
+taken: the robot stays at its last clear pose, every motor is stopped, and the step reports the
+collision, so motion through an obstacle is never silent.
+"""
+
+from __future__ import annotations
+
+import math
+import random
+from dataclasses import dataclass
+
+from hierplan.kinematics import Pose2D, step
+from hierplan.terk.errors import TerkConfigError
+from hierplan.terk.motor import DriveConfig, MotorCommandData, MotorMode
+from hierplan.world import World
+
+__all__ = ["EmulatorStep", "MotorState", "QwerkModel", "disc_collision"]
+
+
+def disc_collision(world: World, x: float, y: float, radius: float | None = None) -> str | None:
+    """Describe how a robot disc at (x, y) (m) touches an obstacle or the field edge, or None.
+
+    ``radius`` defaults to the world's robot radius (m). Touching (distance equal to the radius)
+    counts as contact.
+    """
+    r = world.robot.radius if radius is None else radius
+    for oid, poly in zip(world.obstacle_ids, world.obstacles, strict=True):
+        dist = -poly.margin((x, y))
+        if dist <= r:
+            return (
+                f"robot at ({x:.3f}, {y:.3f}) touches obstacle {oid} (clearance {dist - r:.3f} m)"
+            )
+    edge = min(x, y, world.width - x, world.height - y)
+    if edge <= r:
+        return f"robot at ({x:.3f}, {y:.3f}) touches the field edge (clearance {edge - r:.3f} m)"
+    return None
+
+
+@dataclass
+class MotorState:
+    """One motor port: mode, encoder velocity (ticks/s), position (ticks), targets."""
+
+    mode: MotorMode = MotorMode.OFF
+    velocity: float = 0.0
+    position: float = 0.0
+    target_velocity: float = 0.0
+    target_position: float = 0.0
+    acceleration: float = 0.0
+
+    def advance(self, dt: float) -> None:
+        """Ramp the velocity toward the mode's target and integrate the position over ``dt`` s."""
+        if self.mode is MotorMode.POSITION:
+            err = self.target_position - self.position
+            speed = min(abs(self.target_velocity), abs(err) / dt) if dt > 0 else 0.0
+            want = math.copysign(speed, err)
+        elif self.mode is MotorMode.SPEED:
+            want = self.target_velocity
+        else:
+            want = 0.0
+        v0 = self.velocity
+        dv = self.acceleration * dt
+        self.velocity = min(max(want, v0 - dv), v0 + dv)
+        self.position += 0.5 * (v0 + self.velocity) * dt
+
+    def stop(self) -> None:
+        """Stop dead (collision): velocity 0, motor off."""
+        self.mode = MotorMode.OFF
+        self.velocity = 0.0
+        self.target_velocity = 0.0
+
+
+@dataclass(frozen=True)
+class EmulatorStep:
+    """The result of one :meth:`QwerkModel.advance`: pose, motor rim speeds (m/s), collision."""
+
+    pose: Pose2D
+    left: float
+    right: float
+    collision: str | None
+
+
+class QwerkModel:
+    """The simulated Qwerk and TeRK robot in ``world``, starting at the world's start pose.
+
+    Args:
+        world: field, obstacles, robot geometry (wheel separation, radius), start pose.
+        config: port mapping and encoder scale (must match the bridge's).
+        wheel_noise: standard deviation (m/s) of Gaussian noise added to each turning wheel's
+            rim speed per step; 0 disables.
+        wheel_slip: fraction in [0, 1) of rim speed lost to slip; 0 disables.
+        seed: seed of the noise generator (None: nondeterministic).
+
+    Raises:
+        TerkConfigError: noise or slip out of range.
+    """
+
+    def __init__(
+        self,
+        world: World,
+        config: DriveConfig,
+        wheel_noise: float = 0.0,
+        wheel_slip: float = 0.0,
+        seed: int | None = None,
+    ) -> None:
+        if not math.isfinite(wheel_noise) or wheel_noise < 0:
+            raise TerkConfigError(f"wheel_noise: must be finite and >= 0 m/s, got {wheel_noise!r}")
+        if not math.isfinite(wheel_slip) or not 0 <= wheel_slip < 1:
+            raise TerkConfigError(f"wheel_slip: must be in [0, 1), got {wheel_slip!r}")
+        self.world = world
+        self.config = config
+        self.wheel_noise = wheel_noise
+        self.wheel_slip = wheel_slip
+        self._rng = random.Random(seed)
+        self.motors = [MotorState() for _ in range(config.num_ports)]
+        self.pose = Pose2D(*world.start)
+        self.time = 0.0
+
+    def apply(self, cmd: MotorCommandData) -> None:
+        """Take a (validated) motor command: each masked port gets its mode and targets."""
+        for port, motor in enumerate(self.motors):
+            if port >= len(cmd.mask) or not cmd.mask[port]:
+                continue
+            motor.mode = cmd.modes[port]
+            motor.target_velocity = float(cmd.velocities[port])
+            motor.target_position = float(cmd.positions[port])
+            if cmd.accelerations[port] > 0:
+                motor.acceleration = float(cmd.accelerations[port])
+
+    def rim_speeds(self) -> tuple[float, float]:
+        """Current motor rim speeds (m/s) of the left and right wheels (before slip/noise)."""
+        c = self.config
+        return (
+            c.ticks_to_rim(self.motors[c.left_port].velocity, "left"),
+            c.ticks_to_rim(self.motors[c.right_port].velocity, "right"),
+        )
+
+    def _ground_speed(self, rim: float) -> float:
+        v = rim * (1.0 - self.wheel_slip)
+        if self.wheel_noise > 0 and rim != 0.0:
+            v += self._rng.gauss(0.0, self.wheel_noise)
+        return v
+
+    def advance(self, dt: float) -> EmulatorStep:
+        """Advance ``dt`` seconds (> 0): ramp the motors, move the robot, check for contact.
+
+        Raises:
+            TerkConfigError: ``dt`` is not a finite positive number.
+        """
+        if not math.isfinite(dt) or dt <= 0:
+            raise TerkConfigError(f"dt: must be finite and > 0 s, got {dt!r}")
+        l0, r0 = self.rim_speeds()
+        for m in self.motors:
+            m.advance(dt)
+        l1, r1 = self.rim_speeds()
+        vl = self._ground_speed(0.5 * (l0 + l1))
+        vr = self._ground_speed(0.5 * (r0 + r1))
+        self.time += dt
+        new = step(self.pose, vl, vr, self.world.robot.wheel_separation, dt)
+        hit = disc_collision(self.world, new.x, new.y)
+        if hit is not None:
+            for m in self.motors:
+                m.stop()
+            return EmulatorStep(self.pose, 0.0, 0.0, hit)
+        self.pose = new
+        return EmulatorStep(new, l1, r1, None)

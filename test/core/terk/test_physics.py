@@ -1,0 +1,151 @@
+"""The emulator's motors and robot: acceleration ramps, kinematics, noise, collisions."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import pytest
+
+from hierplan.kinematics import Pose2D, step
+from hierplan.terk import (
+    DriveConfig,
+    MotorMode,
+    QwerkModel,
+    TerkConfigError,
+    disc_collision,
+    off_command,
+    speed_command,
+)
+from hierplan.world import load_world
+
+CFG = DriveConfig()
+
+
+@pytest.fixture(scope="module")
+def world():  # type: ignore[no-untyped-def]
+    return load_world("paper_known")
+
+
+def test_starts_at_the_world_start_pose(world) -> None:  # type: ignore[no-untyped-def]
+    m = QwerkModel(world, CFG)
+    assert (m.pose.x, m.pose.y, m.pose.theta) == world.start
+
+
+def test_speed_ramps_at_the_commanded_acceleration(world) -> None:  # type: ignore[no-untyped-def]
+    m = QwerkModel(world, CFG)
+    m.apply(speed_command(CFG, 0.1, 0.1))
+    target = CFG.rim_to_ticks(0.1, "left")
+    dt = 0.01
+    m.advance(dt)
+    assert m.motors[0].velocity == pytest.approx(CFG.acceleration * dt)
+    for _ in range(200):
+        m.advance(dt)
+    assert m.motors[0].velocity == target
+    m.apply(off_command(CFG))
+    m.advance(dt)
+    assert m.motors[0].velocity == pytest.approx(target - CFG.acceleration * dt)
+    for _ in range(200):
+        m.advance(dt)
+    assert m.rim_speeds() == (0.0, 0.0)
+
+
+def test_steady_motion_follows_the_kinematics(world) -> None:  # type: ignore[no-untyped-def]
+    cfg = DriveConfig(acceleration=10**7)  # reaches speed within one step
+    m = QwerkModel(world, cfg)
+    m.apply(speed_command(cfg, 0.05, 0.1))
+    m.advance(0.01)
+    vl, vr = m.rim_speeds()
+    p0 = m.pose
+    for _ in range(100):
+        m.advance(0.01)
+    expect = step(p0, vl, vr, world.robot.wheel_separation, 1.0)
+    assert m.pose.x == pytest.approx(expect.x, abs=1e-6)
+    assert m.pose.y == pytest.approx(expect.y, abs=1e-6)
+    assert m.pose.theta == pytest.approx(expect.theta, abs=1e-6)
+
+
+def test_position_mode_stops_at_the_target(world) -> None:  # type: ignore[no-untyped-def]
+    from hierplan.terk import MotorCommandData
+
+    m = QwerkModel(world, CFG)
+    cmd = MotorCommandData(
+        (True, False, False, False),
+        (MotorMode.POSITION, MotorMode.OFF, MotorMode.OFF, MotorMode.OFF),
+        (500, 0, 0, 0),
+        (1000, 0, 0, 0),
+        (16000, 0, 0, 0),
+    )
+    m.apply(cmd)
+    for _ in range(300):
+        m.advance(0.01)
+    assert m.motors[0].position == pytest.approx(500, abs=20)
+    assert abs(m.motors[0].velocity) < 1000
+
+
+def test_noise_and_slip_are_seeded(world) -> None:  # type: ignore[no-untyped-def]
+    def run(seed: int, noise: float, slip: float) -> Pose2D:
+        m = QwerkModel(world, CFG, wheel_noise=noise, wheel_slip=slip, seed=seed)
+        m.apply(speed_command(CFG, 0.1, 0.1))
+        for _ in range(100):
+            m.advance(0.01)
+        return m.pose
+
+    clean = run(1, 0.0, 0.0)
+    assert run(7, 0.01, 0.0) == run(7, 0.01, 0.0)
+    assert run(7, 0.01, 0.0) != run(8, 0.01, 0.0)
+    assert run(7, 0.01, 0.0) != clean
+    slipped = run(1, 0.0, 0.2)
+    travelled = clean.x - world.start[0]
+    assert slipped.x - world.start[0] == pytest.approx(0.8 * travelled, rel=1e-6)
+
+
+def test_a_stopped_robot_does_not_drift_with_noise(world) -> None:  # type: ignore[no-untyped-def]
+    m = QwerkModel(world, CFG, wheel_noise=0.05, seed=3)
+    for _ in range(50):
+        m.advance(0.01)
+    assert (m.pose.x, m.pose.y, m.pose.theta) == world.start
+
+
+def test_collision_stops_the_robot_outside_the_obstacle(tmp_path: Path) -> None:
+    path = tmp_path / "wall.yaml"
+    path.write_text(
+        "field: [2.0, 1.0]\nstart: [0.3, 0.5, 0.0]\ngoal: [1.8, 0.5]\n"
+        "obstacles:\n  - [[0.6, 0.2], [0.8, 0.2], [0.8, 0.8], [0.6, 0.8]]\n"
+    )
+    w = load_world(path)
+    cfg = DriveConfig(acceleration=10**6)
+    m = QwerkModel(w, cfg)
+    m.apply(speed_command(cfg, 0.15, 0.15))
+    hits = []
+    for _ in range(400):
+        s = m.advance(0.01)
+        if s.collision:
+            hits.append(s)
+    assert hits, "driving into the wall must report a collision"
+    assert "obstacle" in hits[0].collision  # type: ignore[operator]
+    # It never got closer than the robot radius, and the motors are stopped.
+    assert m.pose.x < 0.6 - w.robot.radius
+    assert m.pose.x > 0.6 - w.robot.radius - 0.01
+    assert m.rim_speeds() == (0.0, 0.0)
+    assert hits[-1].left == hits[-1].right == 0.0
+
+
+def test_disc_collision_reports_the_field_edge(world) -> None:  # type: ignore[no-untyped-def]
+    assert disc_collision(world, 0.05, 1.0) is not None
+    assert "field edge" in str(disc_collision(world, 0.05, 1.0))
+    assert disc_collision(world, *world.start[:2]) is None
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [({"wheel_noise": -1.0}, "wheel_noise"), ({"wheel_slip": 1.0}, "wheel_slip")],
+)
+def test_bad_model_parameters_are_refused(world, kwargs, match) -> None:  # type: ignore[no-untyped-def]
+    with pytest.raises(TerkConfigError, match=match):
+        QwerkModel(world, CFG, **kwargs)
+
+
+def test_bad_time_step_is_refused(world) -> None:  # type: ignore[no-untyped-def]
+    with pytest.raises(TerkConfigError, match="dt"):
+        QwerkModel(world, CFG).advance(math.nan)
