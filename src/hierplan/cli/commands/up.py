@@ -1,0 +1,91 @@
+"""``hierplan up [WORLD.yaml] [--unknown] [--time-scale K]``: run the closed-loop node graph."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+from hierplan.cli import EXIT_INVALID, EXIT_NO_ANSWER, EXIT_OK
+from hierplan.runtime.errors import ExecutableMissingError, GraphError
+from hierplan.runtime.graph import GraphConfig, scenario_graph
+from hierplan.runtime.procman import ProcessManager, missing_executables
+
+
+def add_graph_arguments(p: argparse.ArgumentParser) -> None:
+    """The options ``up`` and ``demo`` share."""
+    p.add_argument(
+        "world",
+        nargs="?",
+        help="world file or bundled name (default paper_known, or paper_unknown with --unknown)",
+    )
+    p.add_argument(
+        "--unknown",
+        action="store_true",
+        help="the unknown-map scenario: the global planner replans on a grid with a sensor horizon",
+    )
+    p.add_argument(
+        "--time-scale",
+        type=float,
+        default=1.0,
+        metavar="K",
+        help="run simulated time K times faster than the wall clock (default 1: real time)",
+    )
+
+
+def register(sub: Any) -> None:
+    """Add the ``up`` subcommand."""
+    p: argparse.ArgumentParser = sub.add_parser(
+        "up",
+        help="start the closed-loop node graph and forward its logs",
+        description=(
+            "Start qwerk_emulator, terk_bridge, sim_camera, localiser, global_planner and "
+            "rhc_planner as separate processes (the colcon-installed executables), the emulator "
+            "serving Ice on a free 127.0.0.1 port, and forward their output with [node] prefixes. "
+            "Ctrl-C stops the planners first, then the bridge (MotorOff), then the emulator. A "
+            "node that dies is reported with its exit code and last lines and the graph is "
+            "stopped (exit 1) unless --keep-going."
+        ),
+    )
+    add_graph_arguments(p)
+    p.add_argument("--log-dir", type=Path, help="also write each node's output to DIR/<node>.log")
+    p.add_argument(
+        "--keep-going", action="store_true", help="report a dead node but keep the others running"
+    )
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the graph until Ctrl-C/SIGTERM (exit 0) or a node dies (exit 1)."""
+    try:
+        specs = scenario_graph(GraphConfig(args.world, args.unknown, args.time_scale))
+    except GraphError as exc:
+        print(f"hierplan up: {exc}", file=sys.stderr)
+        return EXIT_INVALID
+    missing = missing_executables(specs)
+    if missing:
+        print(f"hierplan up: {ExecutableMissingError(missing)}", file=sys.stderr)
+        return EXIT_INVALID
+    pm = ProcessManager(log_dir=args.log_dir)
+    restore = pm.install_signal_handlers()
+    code = EXIT_OK
+    try:
+        pm.start_all(specs)
+        pm.say(f"started {len(specs)} nodes; Ctrl-C stops them")
+        while not pm.stop_requested:
+            died = pm.wait()
+            if died is None:
+                break
+            pm.say(died.describe())
+            code = EXIT_NO_ANSWER
+            if not args.keep_going:
+                pm.say("stopping the graph because a node died")
+                break
+            if not pm.running():
+                break
+    finally:
+        pm.say("stopping: planners, then terk_bridge (motors off), then qwerk_emulator")
+        pm.stop()
+        restore()
+    return code

@@ -1,0 +1,148 @@
+"""The closed-loop node graph of the paper's experiments (Sec. IV.D), as process specs.
+
+sim_camera -> localiser -> global_planner -> rhc_planner -> terk_bridge -> (Ice on 127.0.0.1)
+-> qwerk_emulator -> ground_truth_pose -> sim_camera.
+
+:func:`scenario_graph` returns the :class:`~hierplan.runtime.procman.NodeSpec` list in start
+order (the emulator first, so the bridge finds its Ice adapter) with stop groups that end the
+planners first, then the bridge (whose shutdown sends MotorOff), then the emulator. With a time
+scale K != 1 the emulator publishes ``/clock`` K times faster than the wall clock and every
+other node runs with ``use_sim_time:=true``.
+"""
+
+from __future__ import annotations
+
+import math
+import socket
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from hierplan.runtime.errors import GraphError
+from hierplan.runtime.procman import NodeSpec, ros_node_spec
+from hierplan.world import BUNDLED_WORLDS, World, WorldError, load_world
+
+__all__ = [
+    "NODE_PACKAGES",
+    "STOP_GROUPS",
+    "GraphConfig",
+    "free_port",
+    "resolve_world",
+    "scenario_graph",
+]
+
+#: Node name -> (package, executable), in start order.
+NODE_PACKAGES: dict[str, tuple[str, str]] = {
+    "qwerk_emulator": ("hierplan_terk_bridge", "qwerk_emulator"),
+    "terk_bridge": ("hierplan_terk_bridge", "terk_bridge"),
+    "sim_camera": ("hierplan_vision", "sim_camera"),
+    "localiser": ("hierplan_vision", "localiser"),
+    "global_planner": ("hierplan_global", "global_planner"),
+    "rhc_planner": ("hierplan_mid", "rhc_planner"),
+}
+
+#: Stop order: command producers first, the bridge next (MotorOff over Ice), the emulator last.
+STOP_GROUPS: dict[str, int] = {
+    "sim_camera": 0,
+    "localiser": 0,
+    "global_planner": 0,
+    "rhc_planner": 0,
+    "terk_bridge": 1,
+    "qwerk_emulator": 2,
+}
+
+
+def free_port(host: str = "127.0.0.1") -> int:
+    """A TCP port on ``host`` that is free right now (for the emulator's Ice adapter)."""
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind((host, 0))
+        return int(s.getsockname()[1])
+
+
+def resolve_world(world: str | None, unknown: bool) -> tuple[str, World]:
+    """The world argument the nodes get (a bundled name or an absolute path) and the loaded
+    world. ``None`` means the bundled world of the scenario. Raises :class:`GraphError` for
+    an invalid world, or an unknown scenario on a world without an ``unknown`` section."""
+    if world is None:
+        world = "paper_unknown" if unknown else "paper_known"
+    arg = world if world in BUNDLED_WORLDS else str(Path(world).resolve())
+    try:
+        loaded = load_world(arg)
+    except WorldError as exc:
+        raise GraphError(f"invalid world {world!r}: {exc}") from exc
+    problems = loaded.collisions()
+    if problems:
+        raise GraphError(f"invalid world {world!r}: " + "; ".join(problems))
+    if unknown and loaded.unknown is None:
+        raise GraphError(
+            f"world {world!r} has no 'unknown' section (grid_cells, sensor_horizon); "
+            "the unknown-map scenario needs one"
+        )
+    return arg, loaded
+
+
+@dataclass(frozen=True)
+class GraphConfig:
+    """What varies between runs of the graph.
+
+    ``world``: bundled name or path (``None``: the scenario's bundled world); ``unknown``: the
+    unknown-map scenario (global planner in ``unknown`` mode); ``time_scale``: sim time / wall
+    time; ``ice_port``: the emulator's port on 127.0.0.1 (``None``: a free one);
+    ``params``: extra parameters per node name, overriding the defaults.
+    """
+
+    world: str | None = None
+    unknown: bool = False
+    time_scale: float = 1.0
+    ice_port: int | None = None
+    params: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
+
+
+def scenario_graph(cfg: GraphConfig, root: Path | None = None) -> list[NodeSpec]:
+    """The six node processes of the closed loop, in start order.
+
+    Raises :class:`GraphError` for an invalid world, time scale or node name in ``params``.
+    """
+    if not (math.isfinite(cfg.time_scale) and 0.01 <= cfg.time_scale <= 100.0):
+        raise GraphError(f"time scale must be in [0.01, 100], got {cfg.time_scale}")
+    unknown_nodes = set(cfg.params) - set(NODE_PACKAGES)
+    if unknown_nodes:
+        raise GraphError(f"parameters for unknown node(s): {', '.join(sorted(unknown_nodes))}")
+    world_arg, world = resolve_world(cfg.world, cfg.unknown)
+    port = cfg.ice_port if cfg.ice_port is not None else free_port()
+    sim = cfg.time_scale != 1.0
+    r = world.robot
+    params: dict[str, dict[str, Any]] = {
+        "qwerk_emulator": {
+            "world_file": world_arg,
+            "host": "127.0.0.1",
+            "port": port,
+            "time_scale": float(cfg.time_scale),
+        },
+        "terk_bridge": {
+            "host": "127.0.0.1",
+            "port": port,
+            "wheel_radius": r.wheel_radius,
+            "max_wheel_speed": r.max_wheel_speed,
+            "min_wheel_speed": r.min_wheel_speed,
+        },
+        "sim_camera": {"world_file": world_arg},
+        "localiser": {"world_file": world_arg},
+        "global_planner": {
+            "world_file": world_arg,
+            "mode": "unknown" if cfg.unknown else "known",
+        },
+        "rhc_planner": {"world_file": world_arg},
+    }
+    specs = []
+    for name, (package, executable) in NODE_PACKAGES.items():
+        p = params[name]
+        if sim and name != "qwerk_emulator":
+            # The emulator owns simulated time and publishes /clock; it keeps wall time itself.
+            p["use_sim_time"] = True
+        p.update(cfg.params.get(name, {}))
+        specs.append(
+            ros_node_spec(name, package, executable, p, stop_group=STOP_GROUPS[name], root=root)
+        )
+    return specs

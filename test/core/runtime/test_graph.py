@@ -1,0 +1,117 @@
+"""The closed-loop graph description and ``hierplan up``'s input checks (no processes)."""
+
+from __future__ import annotations
+
+import itertools
+from pathlib import Path
+
+import pytest
+
+from hierplan.cli import main
+from hierplan.runtime.errors import GraphError
+from hierplan.runtime.graph import GraphConfig, free_port, scenario_graph
+
+
+def params_of(argv: tuple[str, ...]) -> dict[str, str]:
+    out = {}
+    for flag, value in itertools.pairwise(argv):
+        if flag == "-p":
+            key, _, val = value.partition(":=")
+            out[key] = val
+    return out
+
+
+def test_known_graph_order_groups_and_wiring(tmp_path: Path) -> None:
+    specs = scenario_graph(GraphConfig(ice_port=12345), root=tmp_path)
+    names = [s.name for s in specs]
+    assert names == [
+        "qwerk_emulator",
+        "terk_bridge",
+        "sim_camera",
+        "localiser",
+        "global_planner",
+        "rhc_planner",
+    ]
+    groups = {s.name: s.stop_group for s in specs}
+    assert groups["terk_bridge"] > max(groups[n] for n in names[2:])
+    assert groups["qwerk_emulator"] > groups["terk_bridge"]
+    by = {s.name: s for s in specs}
+    assert by["rhc_planner"].argv[0] == str(
+        tmp_path / "install/hierplan_mid/lib/hierplan_mid/rhc_planner"
+    )
+    assert "__node:=rhc_planner" in by["rhc_planner"].argv
+    emu, bridge = params_of(by["qwerk_emulator"].argv), params_of(by["terk_bridge"].argv)
+    assert emu["port"] == bridge["port"] == "12345"
+    assert emu["host"] == bridge["host"] == "127.0.0.1"
+    assert emu["world_file"] == "paper_known"
+    assert params_of(by["global_planner"].argv)["mode"] == "known"
+    # Real time: nobody is told to use /clock.
+    assert all("use_sim_time" not in params_of(s.argv) for s in specs)
+
+
+def test_time_scale_goes_to_the_emulator_and_sim_time_to_the_rest(tmp_path: Path) -> None:
+    specs = scenario_graph(GraphConfig(time_scale=4.0), root=tmp_path)
+    for s in specs:
+        p = params_of(s.argv)
+        if s.name == "qwerk_emulator":
+            assert p["time_scale"] == "4.0"
+            assert "use_sim_time" not in p
+        else:
+            assert p["use_sim_time"] == "true", s.name
+
+
+def test_unknown_scenario_and_overrides(tmp_path: Path) -> None:
+    specs = scenario_graph(
+        GraphConfig(unknown=True, params={"rhc_planner": {"horizon": 2.5}}), root=tmp_path
+    )
+    by = {s.name: params_of(s.argv) for s in specs}
+    assert by["global_planner"]["mode"] == "unknown"
+    assert by["global_planner"]["world_file"] == "paper_unknown"
+    assert by["rhc_planner"]["horizon"] == "2.5"
+
+
+def test_world_path_is_made_absolute(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    src = Path(__file__).resolve().parents[3] / "src/hierplan/worlds/paper_known.yaml"
+    (tmp_path / "w.yaml").write_text(src.read_text())
+    monkeypatch.chdir(tmp_path)
+    specs = scenario_graph(GraphConfig(world="w.yaml"), root=tmp_path)
+    assert params_of(specs[0].argv)["world_file"] == str(tmp_path / "w.yaml")
+
+
+def test_bad_inputs(tmp_path: Path) -> None:
+    with pytest.raises(GraphError, match="time scale must be in"):
+        scenario_graph(GraphConfig(time_scale=0.0))
+    with pytest.raises(GraphError, match="time scale must be in"):
+        scenario_graph(GraphConfig(time_scale=float("nan")))
+    with pytest.raises(GraphError, match="unknown node"):
+        scenario_graph(GraphConfig(params={"rviz": {}}))
+    with pytest.raises(GraphError, match="invalid world"):
+        scenario_graph(GraphConfig(world=str(tmp_path / "missing.yaml")))
+    with pytest.raises(GraphError, match="no 'unknown' section"):
+        scenario_graph(GraphConfig(world="paper_known", unknown=True))
+
+
+def test_free_port_is_bindable() -> None:
+    import socket
+
+    port = free_port()
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", port))
+
+
+def test_up_reports_missing_executables(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    monkeypatch.setenv("HIERPLAN_ROOT", str(tmp_path))  # an empty "checkout": nothing built
+    assert main(["up"]) == 2
+    err = capsys.readouterr().err
+    assert "hierplan_mid/rhc_planner (node 'rhc_planner')" in err
+    assert "hierplan_terk_bridge/qwerk_emulator" in err
+    assert "make setup" in err
+
+
+def test_up_rejects_bad_arguments(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["up", "--time-scale", "-1"]) == 2
+    assert "time scale" in capsys.readouterr().err
+    assert main(["up", "paper_known", "--unknown"]) == 2
+    assert "no 'unknown' section" in capsys.readouterr().err
