@@ -1,0 +1,113 @@
+"""The localiser core: one BGR frame in, the robot's pose and the obstacles out."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+from numpy.typing import NDArray
+
+from hierplan.geometry import ConvexPolygon
+from hierplan.vision.calibration import Calibration
+from hierplan.vision.errors import ImageError
+from hierplan.vision.obstacles import ObstacleDetector
+from hierplan.vision.robot import RobotDetector, RobotPose
+from hierplan.vision.scene import MarkerSpec
+
+__all__ = ["Localisation", "Localiser", "check_image", "read_image"]
+
+ImageU8 = NDArray[np.uint8]
+
+
+@dataclass(frozen=True)
+class Localisation:
+    """The result of one frame: the robot (``None`` when not found; ``reason`` says why) and
+    the obstacles as convex polygons in ``map``."""
+
+    robot: RobotPose | None
+    obstacles: tuple[ConvexPolygon, ...]
+    reason: str = ""
+
+    def to_json(self) -> dict[str, Any]:
+        """``{"robot": {"x", "y", "theta"} or None, "obstacles": [[[x, y], ...], ...]}``."""
+        robot = None
+        if self.robot is not None:
+            robot = {"x": self.robot.x, "y": self.robot.y, "theta": self.robot.theta}
+        return {
+            "robot": robot,
+            "obstacles": [[[float(x), float(y)] for x, y in p.vertices] for p in self.obstacles],
+        }
+
+
+def check_image(image: Any, size: tuple[int, int]) -> ImageU8:
+    """Return ``image`` if it is a BGR uint8 array of ``size`` (width, height).
+
+    Raises:
+        ImageError: not an array, wrong dtype, wrong number of channels, or wrong size.
+    """
+    if not isinstance(image, np.ndarray):
+        raise ImageError(f"expected an image array, got {type(image).__name__}")
+    if image.dtype != np.uint8:
+        raise ImageError(f"expected an 8-bit image, got dtype {image.dtype}")
+    if image.ndim != 3 or image.shape[2] != 3:
+        raise ImageError(f"expected a 3-channel BGR image, got shape {image.shape}")
+    w, h = size
+    if image.shape[:2] != (h, w):
+        raise ImageError(
+            f"image is {image.shape[1]} x {image.shape[0]} px but the calibration is for {w} x {h}"
+        )
+    return image
+
+
+def read_image(path: str | Path) -> ImageU8:
+    """Read an image file as BGR uint8.
+
+    Raises:
+        ImageError: missing, unreadable or corrupt file.
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise ImageError(f"{p}: no such image file")
+    data = np.fromfile(p, dtype=np.uint8)
+    img = cv2.imdecode(data, cv2.IMREAD_COLOR) if data.size else None
+    if img is None:
+        raise ImageError(f"{p}: cannot decode the image (corrupt or unsupported format)")
+    return np.asarray(img, dtype=np.uint8)
+
+
+class Localiser:
+    """Robot and obstacle detection for frames taken through ``calibration``."""
+
+    def __init__(
+        self,
+        calibration: Calibration,
+        markers: MarkerSpec | None = None,
+        robot: RobotDetector | None = None,
+        obstacles: ObstacleDetector | None = None,
+    ) -> None:
+        self.calibration = calibration
+        self.robot = robot or RobotDetector(calibration, markers)
+        self.obstacles = obstacles or ObstacleDetector(calibration)
+
+    def locate_robot(self, image: Any) -> RobotPose | None:
+        """The robot's pose, or ``None`` (reason in ``self.robot.reason``).
+
+        Raises:
+            ImageError: see :func:`check_image`.
+        """
+        return self.robot.detect(check_image(image, self.calibration.image_size))
+
+    def process(self, image: Any, with_obstacles: bool = True) -> Localisation:
+        """Robot and (optionally) obstacles of one frame.
+
+        Raises:
+            ImageError: see :func:`check_image`.
+        """
+        img = check_image(image, self.calibration.image_size)
+        ch = cv2.split(img)
+        pose = self.robot.detect(img, ch)
+        obs = tuple(self.obstacles.detect(img, ch)) if with_obstacles else ()
+        return Localisation(pose, obs, self.robot.reason if pose is None else "")
