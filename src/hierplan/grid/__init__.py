@@ -1,0 +1,61 @@
+"""Grid planners for unknown terrain (paper Sec. III.A.2, Figs. 5, 6, 9).
+
+Occupancy grids from Moving AI maps or from obstacle polygons (conservative rasterisation of
+the robot-grown obstacles), A*, LPA* and D* Lite with vertex-expansion counts, a sensing and
+replanning traverse of unknown terrain, and Moving AI ``.map`` / ``.scen`` I/O. Lengths are in
+cells (1 straight, sqrt(2) diagonal) unless a :class:`GridFrame` converts them to metres.
+"""
+
+from __future__ import annotations
+
+from hierplan.grid.errors import GridError, GridQueryError, MapFormatError, ScenarioFormatError
+from hierplan.grid.explore import ExplorationResult, Explorer, LearnedMap, explore
+from hierplan.grid.graph import HEURISTICS, SQRT2, GridGraph
+from hierplan.grid.movingai import (
+    Scenario,
+    check_scenarios,
+    parse_map,
+    parse_scenarios,
+    read_map,
+    read_scenarios,
+    write_map,
+)
+from hierplan.grid.occupancy import GridFrame, OccupancyGrid, rasterize_obstacles
+from hierplan.grid.search import (
+    ALGORITHMS,
+    DStarLite,
+    LPAStar,
+    SearchResult,
+    astar,
+    shortest_path,
+)
+
+__all__ = [
+    "ALGORITHMS",
+    "HEURISTICS",
+    "SQRT2",
+    "DStarLite",
+    "ExplorationResult",
+    "Explorer",
+    "GridError",
+    "GridFrame",
+    "GridGraph",
+    "GridQueryError",
+    "LPAStar",
+    "LearnedMap",
+    "MapFormatError",
+    "OccupancyGrid",
+    "Scenario",
+    "ScenarioFormatError",
+    "SearchResult",
+    "astar",
+    "check_scenarios",
+    "explore",
+    "parse_map",
+    "parse_scenarios",
+    "rasterize_obstacles",
+    "read_map",
+    "read_scenarios",
+    "shortest_path",
+    "write_map",
+]

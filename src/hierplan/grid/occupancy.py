@@ -1,0 +1,142 @@
+"""Occupancy grids: from a Moving AI map or by conservative rasterisation of obstacle polygons.
+
+A grid is ``blocked[row, col]`` (numpy bool). Cells are addressed as ``(x, y) = (col, row)``.
+For a Moving AI map row 0 is the top line of the file (cell (0, 0) is the upper-left). For a
+grid built from a world, row ``j`` covers ``y`` in ``[j * dy, (j + 1) * dy]`` metres (row 0 at
+``y = 0``, frame ``map``), column ``i`` covers ``x`` in ``[i * dx, (i + 1) * dx]``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import shapely
+from numpy.typing import NDArray
+
+from hierplan.geometry import ConvexPolygon
+from hierplan.grid.errors import GridQueryError
+
+__all__ = ["GridFrame", "OccupancyGrid", "rasterize_obstacles"]
+
+BoolArray = NDArray[np.bool_]
+
+
+@dataclass(frozen=True)
+class OccupancyGrid:
+    """A rectangular occupancy grid: ``blocked[row, col]`` is True for an impassable cell."""
+
+    blocked: BoolArray
+
+    def __post_init__(self) -> None:
+        b = np.asarray(self.blocked, dtype=np.bool_)
+        if b.ndim != 2 or b.shape[0] < 1 or b.shape[1] < 1:
+            raise GridQueryError(f"an occupancy grid must be a non-empty 2-D array, got {b.shape}")
+        object.__setattr__(self, "blocked", b)
+
+    @property
+    def width(self) -> int:
+        """Number of columns (cells along x)."""
+        return int(self.blocked.shape[1])
+
+    @property
+    def height(self) -> int:
+        """Number of rows (cells along y)."""
+        return int(self.blocked.shape[0])
+
+    def inside(self, cell: Sequence[int]) -> bool:
+        """Whether ``cell = (col, row)`` lies on the grid."""
+        x, y = int(cell[0]), int(cell[1])
+        return 0 <= x < self.width and 0 <= y < self.height
+
+    def is_free(self, cell: Sequence[int]) -> bool:
+        """Whether ``cell = (col, row)`` is on the grid and passable."""
+        return self.inside(cell) and not bool(self.blocked[int(cell[1]), int(cell[0])])
+
+    def check_free(self, cell: Sequence[int], label: str) -> tuple[int, int]:
+        """Return ``cell`` as an int pair after checking it is on the grid and free.
+
+        Raises:
+            GridQueryError: the cell is outside the grid or blocked (the message uses ``label``).
+        """
+        x, y = int(cell[0]), int(cell[1])
+        if not self.inside((x, y)):
+            raise GridQueryError(
+                f"{label} cell ({x}, {y}) is outside the {self.width} x {self.height} grid"
+            )
+        if self.blocked[y, x]:
+            raise GridQueryError(f"{label} cell ({x}, {y}) is blocked")
+        return x, y
+
+
+@dataclass(frozen=True)
+class GridFrame:
+    """Where a grid lies in the ``map`` frame: ``nx`` x ``ny`` cells over ``[0, w] x [0, h]`` m."""
+
+    field_size: tuple[float, float]
+    cells: tuple[int, int]
+
+    @property
+    def cell_size(self) -> tuple[float, float]:
+        """Cell width and height (m)."""
+        return (self.field_size[0] / self.cells[0], self.field_size[1] / self.cells[1])
+
+    def cell_of(self, point: Sequence[float]) -> tuple[int, int]:
+        """The cell ``(col, row)`` containing ``point`` (m); points on the far edge map inside.
+
+        Raises:
+            GridQueryError: the point is not finite or lies outside the field.
+        """
+        x, y = float(point[0]), float(point[1])
+        w, h = self.field_size
+        if not (math.isfinite(x) and math.isfinite(y)) or not (0 <= x <= w and 0 <= y <= h):
+            raise GridQueryError(f"point ({x}, {y}) m is outside the field [0, {w}] x [0, {h}]")
+        dx, dy = self.cell_size
+        return (min(int(x // dx), self.cells[0] - 1), min(int(y // dy), self.cells[1] - 1))
+
+    def center(self, cell: Sequence[int]) -> tuple[float, float]:
+        """Centre (m) of ``cell = (col, row)``."""
+        dx, dy = self.cell_size
+        return ((int(cell[0]) + 0.5) * dx, (int(cell[1]) + 0.5) * dy)
+
+
+def rasterize_obstacles(
+    frame: GridFrame,
+    obstacles: Sequence[ConvexPolygon],
+    robot_radius: float,
+    *,
+    block_boundary: bool = True,
+) -> OccupancyGrid:
+    """Conservative rasterisation of the obstacles grown by the robot radius.
+
+    A cell (a closed square) is blocked when any point of it lies within ``robot_radius`` metres
+    of an obstacle, so a robot centred anywhere in a free cell touches no obstacle. The distance
+    test is exact (no polygonal approximation of the grown disc). With ``block_boundary`` the
+    band within ``robot_radius`` of the field edge is blocked too (the robot stays on the field).
+
+    Raises:
+        GridQueryError: a negative or non-finite radius.
+    """
+    r = float(robot_radius)
+    if not math.isfinite(r) or r < 0:
+        raise GridQueryError(f"robot radius must be finite and >= 0, got {robot_radius}")
+    nx, ny = frame.cells
+    dx, dy = frame.cell_size
+    ii, jj = np.meshgrid(np.arange(nx), np.arange(ny))  # shape (ny, nx): [row, col]
+    boxes = shapely.box(ii * dx, jj * dy, (ii + 1) * dx, (jj + 1) * dy)
+    blocked = np.zeros((ny, nx), dtype=np.bool_)
+    # A tiny slack makes "touching" robust to rounding of the cell corners.
+    slack = 1e-12 * max(frame.field_size)
+    for poly in obstacles:
+        shp = shapely.Polygon(poly.vertices)
+        blocked |= shapely.distance(boxes, shp) <= r + slack
+    if block_boundary and r > 0:
+        w, h = frame.field_size
+        x0, y0 = ii * dx, jj * dy
+        x1, y1 = x0 + dx, y0 + dy
+        blocked |= (
+            (x0 <= r + slack) | (y0 <= r + slack) | (x1 >= w - r - slack) | (y1 >= h - r - slack)
+        )
+    return OccupancyGrid(blocked)

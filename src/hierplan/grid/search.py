@@ -1,0 +1,364 @@
+"""A*, LPA* and D* Lite on a :class:`~hierplan.grid.graph.GridGraph`.
+
+All three return optimal paths (lengths in cells: 1 per straight move, sqrt(2) per diagonal)
+and count vertex expansions. They are written for CPython speed: per-node state lives in flat
+lists indexed by node number, the open list is a ``heapq`` with lazy deletion (a popped entry
+whose key no longer matches the node's stored key is stale and skipped), and neighbour loops
+iterate the precomputed legal moves of a node.
+
+* :func:`astar` - textbook A* with a closed set; ties on ``f`` go to the smaller ``h``.
+* :class:`LPAStar` - Lifelong Planning A* (Koenig, Likhachev, Furcy): ``g``, ``rhs`` and the
+  two-part key ``[min(g, rhs) + h; min(g, rhs)]``; after cells change only the affected
+  vertices are updated. Searching from a fixed ``source`` towards a ``target``; when the target
+  moves (a robot) the open list is re-keyed for the new heuristic.
+* :class:`DStarLite` - D* Lite (Koenig, Likhachev): LPA* searching from the goal to the robot,
+  with the key modifier ``km`` so the open list never needs re-keying when the robot moves.
+"""
+
+from __future__ import annotations
+
+import heapq
+import math
+from dataclasses import dataclass
+
+from hierplan.grid.errors import GridQueryError
+from hierplan.grid.graph import GridGraph
+
+__all__ = ["ALGORITHMS", "DStarLite", "LPAStar", "SearchResult", "astar", "shortest_path"]
+
+INF = math.inf
+#: Absolute tolerance (cells) for key ties in LPA* / D* Lite termination.
+_EPS = 1e-7
+
+#: Algorithm names accepted by :func:`shortest_path`, the CLI and the exploration.
+ALGORITHMS = ("astar", "lpastar", "dstar-lite")
+
+
+@dataclass(frozen=True)
+class SearchResult:
+    """An optimal path (cells from start to goal, or None), its length (cells), expansions."""
+
+    path: list[tuple[int, int]] | None
+    length: float
+    expansions: int
+
+    @property
+    def found(self) -> bool:
+        """Whether a path exists."""
+        return self.path is not None
+
+
+def astar(graph: GridGraph, start: tuple[int, int], goal: tuple[int, int]) -> SearchResult:
+    """A* from ``start`` to ``goal`` (cells ``(col, row)``) on the graph's current cells.
+
+    Raises:
+        GridQueryError: start or goal outside the grid.
+    """
+    s = graph.node(start)
+    t = graph.node(goal)
+    if not graph._free[s] or not graph._free[t]:
+        return SearchResult(None, INF, 0)
+    n = graph.size
+    g = [INF] * n
+    parent = [-1] * n
+    closed = [False] * n
+    rows, cols = graph.heuristic_tables(t)
+    xs, ys = graph.xs, graph.ys
+    moves, mask = graph.moves, graph.mask
+    push, pop = heapq.heappush, heapq.heappop
+    g[s] = 0.0
+    h0 = rows[xs[s]][cols[ys[s]]]
+    heap: list[tuple[float, float, int]] = [(h0, h0, s)]
+    expansions = 0
+    found = False
+    while heap:
+        _, _, u = pop(heap)
+        if closed[u]:
+            continue
+        if u == t:
+            found = True
+            break
+        closed[u] = True
+        expansions += 1
+        gu = g[u]
+        for off, c in moves[mask[u]]:
+            v = u + off
+            gv = gu + c
+            if gv < g[v]:
+                g[v] = gv
+                parent[v] = u
+                hv = rows[xs[v]][cols[ys[v]]]
+                push(heap, (gv + hv, hv, v))
+    if not found:
+        return SearchResult(None, INF, expansions)
+    nodes = [t]
+    while nodes[-1] != s:
+        nodes.append(parent[nodes[-1]])
+    nodes.reverse()
+    return SearchResult(graph.path_cells(nodes), g[t], expansions)
+
+
+class LPAStar:
+    """Lifelong Planning A*: incremental shortest paths from ``source`` to ``target``.
+
+    ``g`` and ``rhs`` are cost-to-source estimates (cells); ``rhs(s) = min over neighbours s'
+    of c(s, s') + g(s')``. :meth:`compute` expands locally inconsistent vertices in key order
+    until the target is consistent and no key below the target's remains. After the grid
+    changes, :meth:`update_nodes` repairs only the vertices whose moves changed.
+
+    Args:
+        graph: the search graph; its cells may change between calls (see :meth:`update_nodes`).
+        source: the cell searched from (``rhs = 0``).
+        target: the cell searched to (the heuristic points at it).
+
+    Raises:
+        GridQueryError: source or target outside the grid.
+    """
+
+    _uses_km = False
+
+    def __init__(self, graph: GridGraph, source: tuple[int, int], target: tuple[int, int]) -> None:
+        self.graph = graph
+        n = graph.size
+        self.source = graph.node(source)
+        self.target = graph.node(target)
+        self.g = [INF] * n
+        self.rhs = [INF] * n
+        self._k1 = [0.0] * n
+        self._k2 = [0.0] * n
+        self._open = [False] * n
+        self._heap: list[tuple[float, float, int]] = []
+        self.km = 0.0
+        #: Total vertex expansions over every :meth:`compute` call.
+        self.expansions = 0
+        self._rows, self._cols = graph.heuristic_tables(self.target)
+        self.rhs[self.source] = 0.0
+        self._update_vertex(self.source)
+
+    def _key_of(self, u: int) -> tuple[float, float]:
+        m = min(self.g[u], self.rhs[u])
+        xs, ys = self.graph.xs, self.graph.ys
+        return (m + self._rows[xs[u]][self._cols[ys[u]]] + self.km, m)
+
+    def _update_vertex(self, u: int) -> None:
+        if self.g[u] != self.rhs[u]:
+            k1, k2 = self._key_of(u)
+            self._k1[u] = k1
+            self._k2[u] = k2
+            self._open[u] = True
+            heapq.heappush(self._heap, (k1, k2, u))
+        else:
+            self._open[u] = False
+
+    def _recompute_rhs(self, u: int) -> None:
+        g = self.g
+        best = INF
+        for off, c in self.graph.moves[self.graph.mask[u]]:
+            x = g[u + off] + c
+            if x < best:
+                best = x
+        self.rhs[u] = best
+
+    def update_nodes(self, nodes: list[int]) -> None:
+        """Repair the vertices whose moves changed (as returned by ``GridGraph.set_cells``)."""
+        for u in nodes:
+            if u != self.source:
+                self._recompute_rhs(u)
+            self._update_vertex(u)
+
+    def set_target(self, target: tuple[int, int]) -> None:
+        """Move the target (the robot); the open list is re-keyed for the new heuristic.
+
+        Raises:
+            GridQueryError: the cell is outside the grid.
+        """
+        t = self.graph.node(target)
+        if t == self.target:
+            return
+        self.target = t
+        self._rows, self._cols = self.graph.heuristic_tables(t)
+        live = {u for _, _, u in self._heap if self._open[u]}
+        heap = []
+        for u in live:
+            k1, k2 = self._key_of(u)
+            self._k1[u] = k1
+            self._k2[u] = k2
+            heap.append((k1, k2, u))
+        heapq.heapify(heap)
+        self._heap = heap
+
+    def compute(self) -> int:
+        """Expand inconsistent vertices until the target's cost is exact; returns expansions."""
+        g, rhs = self.g, self.rhs
+        K1, K2, inopen, heap = self._k1, self._k2, self._open, self._heap
+        rows, cols = self._rows, self._cols
+        graph = self.graph
+        xs, ys, moves, mask = graph.xs, graph.ys, graph.moves, graph.mask
+        push, pop = heapq.heappush, heapq.heappop
+        km = self.km
+        t, src = self.target, self.source
+        exp = 0
+        while heap:
+            k1, k2, u = heap[0]
+            if not inopen[u] or k1 != K1[u] or k2 != K2[u]:
+                pop(heap)  # stale entry (lazy deletion)
+                continue
+            gt, rt = g[t], rhs[t]
+            # Stop once the target is consistent and no smaller key is left. Keys that tie
+            # the target's k1 in exact arithmetic may differ by rounding (sums of 1 and
+            # sqrt(2) in another order), which also defeats the k2 tie-break in the heap
+            # order, so every entry within _EPS of the target's k1 is still processed:
+            # stopping early would be wrong, processing a near-tie costs only time.
+            if gt == rt and k1 > gt + km + _EPS:  # the target's key is [g + km; g] (h = 0)
+                break
+            pop(heap)
+            gu, ru = g[u], rhs[u]
+            mu = gu if gu < ru else ru
+            n1 = mu + rows[xs[u]][cols[ys[u]]] + km
+            if k1 < n1 or (k1 == n1 and k2 < mu):
+                K1[u], K2[u] = n1, mu  # key grew (D* Lite: the robot moved): re-queue
+                push(heap, (n1, mu, u))
+                continue
+            exp += 1
+            if gu > ru:  # overconsistent: settle g and relax the neighbours
+                g[u] = ru
+                inopen[u] = False
+                for off, c in moves[mask[u]]:
+                    v = u + off
+                    nv = ru + c
+                    if nv < rhs[v]:
+                        rhs[v] = nv
+                        gv = g[v]
+                        if gv != nv:
+                            mv = gv if gv < nv else nv
+                            a = mv + rows[xs[v]][cols[ys[v]]] + km
+                            K1[v], K2[v] = a, mv
+                            inopen[v] = True
+                            push(heap, (a, mv, v))
+                        else:
+                            inopen[v] = False
+            else:  # underconsistent: forget g and repair every vertex that relied on it
+                g[u] = INF
+                around = moves[mask[u]]
+                for j in range(-1, len(around)):
+                    if j < 0:
+                        v, c = u, 0.0
+                    else:
+                        off, c = around[j]
+                        v = u + off
+                    if v != src and (v == u or rhs[v] == c + gu):
+                        best = INF
+                        for off2, c2 in moves[mask[v]]:
+                            x = g[v + off2] + c2
+                            if x < best:
+                                best = x
+                        rhs[v] = best
+                    gv, rv = g[v], rhs[v]
+                    if gv != rv:
+                        mv = gv if gv < rv else rv
+                        a = mv + rows[xs[v]][cols[ys[v]]] + km
+                        K1[v], K2[v] = a, mv
+                        inopen[v] = True
+                        push(heap, (a, mv, v))
+                    else:
+                        inopen[v] = False
+        self.expansions += exp
+        return exp
+
+    @property
+    def cost(self) -> float:
+        """Current cost (cells) between source and target (inf when unreachable)."""
+        return self.g[self.target]
+
+    def next_node(self, u: int) -> int:
+        """Neighbour of ``u`` one step closer to the source (argmin of ``c + g``), or -1."""
+        g = self.g
+        best, arg = INF, -1
+        for off, c in self.graph.moves[self.graph.mask[u]]:
+            x = g[u + off] + c
+            if x < best:
+                best, arg = x, u + off
+        return arg
+
+    def path_to_source(self) -> list[int] | None:
+        """Nodes from the target to the source along the current g values (None: no path)."""
+        if self.g[self.target] == INF:
+            return None
+        g, moves, mask = self.g, self.graph.moves, self.graph.mask
+        u, src = self.target, self.source
+        nodes = [u]
+        limit = self.graph.size
+        while u != src:
+            best, arg = INF, -1
+            for off, c in moves[mask[u]]:
+                x = g[u + off] + c
+                if x < best:
+                    best, arg = x, u + off
+            if arg < 0 or len(nodes) > limit:
+                return None
+            u = arg
+            nodes.append(u)
+        return nodes
+
+
+class DStarLite(LPAStar):
+    """D* Lite: LPA* from the goal (source) to the robot (target) with the key modifier ``km``.
+
+    When the robot moves, :meth:`set_target` adds ``h(old, new)`` to ``km`` instead of
+    re-keying the open list; stale keys are fixed lazily in :meth:`compute`.
+
+    Args:
+        graph: the search graph.
+        robot: the robot's cell (the search target).
+        goal: the goal cell (the search source).
+    """
+
+    _uses_km = True
+
+    def __init__(self, graph: GridGraph, robot: tuple[int, int], goal: tuple[int, int]) -> None:
+        super().__init__(graph, source=goal, target=robot)
+
+    def set_target(self, target: tuple[int, int]) -> None:
+        """Move the robot to ``target``: ``km += h(last, target)``, no re-keying."""
+        t = self.graph.node(target)
+        if t == self.target:
+            return
+        self.km += self.graph.h(self.target, t)
+        self.target = t
+        self._rows, self._cols = self.graph.heuristic_tables(t)
+
+
+def shortest_path(
+    graph: GridGraph, start: tuple[int, int], goal: tuple[int, int], algorithm: str = "astar"
+) -> SearchResult:
+    """One optimal path with the named algorithm (see :data:`ALGORITHMS`), from scratch.
+
+    Raises:
+        GridQueryError: unknown algorithm, or start/goal outside the grid.
+    """
+    if algorithm == "astar":
+        return astar(graph, start, goal)
+    if algorithm not in ALGORITHMS:
+        raise GridQueryError(
+            f"unknown algorithm {algorithm!r} (choose from {', '.join(ALGORITHMS)})"
+        )
+    s, t = graph.node(start), graph.node(goal)
+    if not graph._free[s] or not graph._free[t]:
+        return SearchResult(None, INF, 0)
+    if algorithm == "lpastar":
+        lpa = LPAStar(graph, start, goal)
+        lpa.compute()
+        nodes = lpa.path_to_source()
+        if nodes is not None:
+            nodes.reverse()
+        cost = lpa.cost
+        exp = lpa.expansions
+    else:
+        dsl = DStarLite(graph, start, goal)
+        dsl.compute()
+        nodes = dsl.path_to_source()
+        cost = dsl.cost
+        exp = dsl.expansions
+    if nodes is None:
+        return SearchResult(None, INF, exp)
+    return SearchResult(graph.path_cells(nodes), cost, exp)
