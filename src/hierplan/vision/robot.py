@@ -190,23 +190,24 @@ class RobotDetector:
         sig_n = self._noise_estimate(image, u0, v0, u1, v1)
         k2 = sig_n * sig_n / (total * total)
         cov = k2 * np.array([[float(su @ (du * du)), suv], [suv, float(sv @ (dv * dv))]])
-        cov += np.eye(2) * 0.02**2  # floor: residual rendering / sampling bias (px^2)
+        cov += np.eye(2) * 0.01**2  # floor: residual sampling bias (px^2)
         return Blob(cu, cv, cov, half_area, (muu, mvv, muv))
 
     @staticmethod
     def _noise_estimate(image: ImageU8, u0: int, v0: int, u1: int, v1: int) -> float:
-        # Next to the disc lies the robot's uniform grey top: the spread (MAD) of horizontal
-        # differences of one channel there estimates the pixel noise std (levels); the chroma
-        # signal combines three channels, about 1.3 times noisier. At least 0.5 level.
-        _h, w = image.shape[:2]
-        strip = image[v0:v1, max(u0 - 4, 0) : u0, 1].astype(np.float64)
+        # Next to the disc lies the robot's grey top (and maybe the floor): the median absolute
+        # horizontal difference of one channel there (robust to the edge between the two)
+        # estimates the pixel noise std (levels); median |N(0, 2 s^2)| = 0.954 s. (The chroma
+        # signal mixes channels, but on a saturated marker the low channels sit at 0 and are
+        # clipped, so its noise is close to one channel's.) At least 0.5 level.
+        w = image.shape[1]
+        strip = image[v0:v1, max(u0 - 4, 0) : u0, 1].astype(np.int16)
         if strip.shape[1] < 2:
-            strip = image[v0:v1, u1 : min(u1 + 4, w), 1].astype(np.float64)
+            strip = image[v0:v1, u1 : min(u1 + 4, w), 1].astype(np.int16)
         if strip.shape[1] < 2:
             return 3.0
-        # E|difference of two N(0, s^2)| = 2 s / sqrt(pi).
-        d = float(np.abs(np.diff(strip, axis=1)).mean())
-        return max(0.5, 1.3 * d * math.sqrt(math.pi) / 2.0)
+        d = np.abs(np.diff(strip, axis=1)).ravel()
+        return max(0.5, float(np.median(d)) / 0.954)
 
     def _expected_area(self, uv: tuple[float, float]) -> float:
         r = self._radius_px(*uv)

@@ -1,0 +1,162 @@
+"""Obstacle detection on rendered frames (IoU), robot not mistaken for one, tracking ids."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from shapely.geometry import Polygon
+
+from hierplan.geometry import ConvexPolygon
+from hierplan.vision import (
+    Localiser,
+    ObstacleDetector,
+    ObstacleTracker,
+    Renderer,
+    RenderOptions,
+    VisionError,
+    default_calibration,
+    polygons_differ,
+)
+from hierplan.world import World, parse_world
+
+
+def iou(a: ConvexPolygon, b: ConvexPolygon) -> float:
+    pa, pb = Polygon(a.vertices), Polygon(b.vertices)
+    return float(pa.intersection(pb).area / pa.union(pb).area)
+
+
+def best_iou(truth: ConvexPolygon, found: list[ConvexPolygon]) -> float:
+    return max((iou(truth, f) for f in found), default=0.0)
+
+
+@pytest.mark.parametrize(
+    ("opts", "tilt"),
+    [
+        (RenderOptions(), 0.0),
+        (RenderOptions(noise=5.0, blur=1.0), 0.0),
+        (RenderOptions(noise=3.0, blur=0.8, lighting=0.35, lighting_angle=-2.2), 0.0),
+        (RenderOptions(noise=5.0, blur=1.0, lighting=0.3), 0.3),
+    ],
+)
+def test_obstacles_found_with_iou_at_least_0_9(
+    world: World, opts: RenderOptions, tilt: float
+) -> None:
+    cal = default_calibration(world.field_size, tilt=tilt)
+    img = Renderer(world, cal, opts).render((0.3, 0.3, 0.7), np.random.default_rng(4))
+    found = Localiser(cal).process(img).obstacles
+    assert len(found) == len(world.obstacles)
+    for truth in world.obstacles:
+        assert best_iou(truth, found) >= 0.9
+    for f in found:  # every vertex satisfies every half-plane: a valid convex polygon
+        slack = f.b[:, None] - f.A @ f.vertices.T
+        assert np.all(slack >= -1e-9)
+
+
+def test_halfplanes_are_unit_outward_and_vertices_ccw(world: World) -> None:
+    cal = default_calibration(world.field_size, tilt=0.2)
+    img = Renderer(world, cal, RenderOptions(noise=3)).render(None, np.random.default_rng(1))
+    for p in ObstacleDetector(cal).detect(img):
+        ref = ConvexPolygon.from_vertices(p.vertices)
+        np.testing.assert_allclose(p.A, ref.A, atol=1e-12)
+        np.testing.assert_allclose(p.b, ref.b, atol=1e-12)
+        assert p.contains(p.centroid)
+
+
+def test_robot_body_and_markers_are_not_obstacles() -> None:
+    empty = parse_world(
+        {"field": [3.6576, 2.4384], "start": [1.0, 1.0, 0.0], "goal": [3.0, 2.0], "obstacles": []}
+    )
+    cal = default_calibration(empty.field_size)
+    render = Renderer(empty, cal, RenderOptions(noise=5.0, blur=1.0, lighting=0.35))
+    rng = np.random.default_rng(9)
+    for pose in [(1.0, 1.0, 0.0), (0.12, 0.12, 2.0), (3.5, 2.3, -1.0), (1.8, 1.2, 3.0)]:
+        result = Localiser(cal).process(render.render(pose, rng))
+        assert result.obstacles == ()
+        assert result.robot is not None
+
+
+def test_robot_next_to_an_obstacle_keeps_the_obstacle_convex(world: World) -> None:
+    """The robot's top hides a corner of an obstacle in the image: the hull restores it."""
+    cal = default_calibration(world.field_size)
+    truth = world.obstacles[1]
+    corner = truth.vertices[np.argmax(truth.vertices[:, 0])]
+    img = Renderer(world, cal, RenderOptions(noise=3, blur=0.8)).render(
+        (corner[0] + 0.05, corner[1], 0.0), np.random.default_rng(2)
+    )
+    found = ObstacleDetector(cal).detect(img)
+    assert len(found) == len(world.obstacles)
+    assert best_iou(truth, found) >= 0.85
+
+
+def test_small_dark_specks_are_rejected(world: World) -> None:
+    cal = default_calibration(world.field_size)
+    img = Renderer(world, cal, RenderOptions(noise=3)).render(None, np.random.default_rng(2))
+    img[20:23, 150:153] = 20  # 3 x 3 px: about 0.0012 m^2 < min_area 0.002 m^2
+    img[200:206, 40:46] = 20  # 6 x 6 px: about 0.005 m^2: a real (small) obstacle
+    found = ObstacleDetector(cal).detect(img)
+    assert len(found) == len(world.obstacles) + 1
+
+
+def test_outside_the_field_is_ignored(world: World) -> None:
+    cal = default_calibration(world.field_size)
+    img = Renderer(world, cal).render(None)
+    img[0:3, :] = 0  # a dark wall at the top of the image, outside the field
+    assert len(ObstacleDetector(cal).detect(img)) == len(world.obstacles)
+
+
+def _square(cx: float, cy: float, s: float = 0.2) -> ConvexPolygon:
+    return ConvexPolygon.from_vertices(
+        [[cx - s, cy - s], [cx + s, cy - s], [cx + s, cy + s], [cx - s, cy + s]]
+    )
+
+
+def test_tracker_keeps_ids_stable() -> None:
+    tr = ObstacleTracker(match_distance=0.1, forget_after=2)
+    first = tr.update([_square(1, 1), _square(2, 1)])
+    assert [t.id for t in first] == [0, 1]
+    # Jittered and reordered: same ids.
+    second = tr.update([_square(2.01, 1.0), _square(0.99, 1.01)])
+    by_id = {t.id: t.polygon.centroid for t in second}
+    assert by_id[0] == pytest.approx([0.99, 1.01])
+    assert by_id[1] == pytest.approx([2.01, 1.0])
+    # A new one gets a new id; a missing one survives forget_after frames, then goes.
+    third = tr.update([_square(2.0, 1.0), _square(3.0, 2.0)])
+    assert [t.id for t in third] == [0, 1, 2]
+    tr.update([_square(2.0, 1.0), _square(3.0, 2.0)])
+    assert [t.id for t in tr.update([_square(2.0, 1.0), _square(3.0, 2.0)])] == [1, 2]
+    # It returns later: a new id (ids are never reused).
+    assert [t.id for t in tr.update([_square(1, 1), _square(2, 1), _square(3, 2)])] == [1, 2, 3]
+
+
+def test_tracker_ids_stable_over_rendered_frames(world: World) -> None:
+    cal = default_calibration(world.field_size)
+    render = Renderer(world, cal, RenderOptions(noise=5, blur=1.0))
+    det, tr = ObstacleDetector(cal), ObstacleTracker()
+    rng = np.random.default_rng(0)
+    seen = None
+    for k in range(6):
+        tracked = tr.update(det.detect(render.render((0.3 + 0.1 * k, 0.3, 0.0), rng)))
+        ids = {t.id: tuple(np.round(t.polygon.centroid, 1)) for t in tracked}
+        if seen is None:
+            seen = ids
+        assert ids.keys() == seen.keys()
+        for i, c in ids.items():
+            assert math.dist(c, seen[i]) < 0.11
+
+
+def test_polygons_differ() -> None:
+    a = _square(1, 1)
+    assert not polygons_differ(a, _square(1.005, 1), 0.01)
+    assert polygons_differ(a, _square(1.05, 1), 0.01)
+
+
+def test_bad_detector_settings(world: World) -> None:
+    cal = default_calibration(world.field_size)
+    with pytest.raises(VisionError, match="dark_ratio"):
+        ObstacleDetector(cal, dark_ratio=1.5)
+    with pytest.raises(VisionError, match="floor_cell"):
+        ObstacleDetector(cal, floor_cell=1)
+    with pytest.raises(VisionError, match="match_distance"):
+        ObstacleTracker(match_distance=0)

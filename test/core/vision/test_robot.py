@@ -1,0 +1,212 @@
+"""Robot detection on rendered frames: accuracy, heading sign, absence, occlusion, bad images."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+from hierplan.vision import (
+    ImageError,
+    Localiser,
+    MarkerSpec,
+    Renderer,
+    RenderOptions,
+    RobotDetector,
+    VisionError,
+    default_calibration,
+    read_image,
+)
+from hierplan.world import World
+from test.core.vision.conftest import free_poses, heading_error
+
+CONDITIONS = {
+    "clean": (RenderOptions(), 0.0),
+    "noise_blur": (RenderOptions(noise=4.0, blur=0.8), 0.0),
+    "lighting": (RenderOptions(noise=2.0, lighting=0.35, lighting_angle=2.0), 0.0),
+    "perspective": (RenderOptions(noise=2.0, blur=0.6), 0.3),
+    "all": (RenderOptions(noise=5.0, blur=1.0, lighting=0.3), 0.25),
+}
+
+
+@pytest.mark.parametrize("name", list(CONDITIONS))
+def test_pose_accuracy_within_targets(world: World, name: str) -> None:
+    opts, tilt = CONDITIONS[name]
+    cal = default_calibration(world.field_size, tilt=tilt)
+    render = Renderer(world, cal, opts)
+    loc = Localiser(cal)
+    rng = np.random.default_rng(7)
+    pos, head = [], []
+    for pose in free_poses(world, 40, seed=hash(name) % 1000):
+        found = loc.locate_robot(render.render(pose, rng))
+        assert found is not None, f"robot not found at {pose}: {loc.robot.reason}"
+        pos.append(math.hypot(found.x - pose[0], found.y - pose[1]))
+        head.append(heading_error(found.theta, pose[2]))
+    assert np.percentile(pos, 95) <= 0.01
+    assert math.degrees(float(np.percentile(head, 95))) <= 3.0
+
+
+@pytest.mark.parametrize("theta", [0.0, 0.8, math.pi / 2, 2.5, -0.8, -math.pi / 2, -2.5])
+def test_heading_sign_and_front_rear_in_the_image(world: World, theta: float) -> None:
+    """World +y is image up: a heading of +pi/2 puts the green disc *above* the blue one."""
+    cal = default_calibration(world.field_size)
+    img = Renderer(world, cal).render((0.5, 0.5, theta))
+    # Independent of the detector: where are the green and the blue pixels?
+    b, g, r = (img[:, :, k].astype(int) for k in range(3))
+    green = np.argwhere((g > 150) & (b < 60) & (r < 60)).mean(axis=0)  # (v, u)
+    blue = np.argwhere((b > 150) & (g < 60) & (r < 60)).mean(axis=0)
+    du, dv = green[1] - blue[1], green[0] - blue[0]
+    assert math.atan2(-dv, du) == pytest.approx(theta, abs=0.15) or abs(theta) == pytest.approx(
+        math.pi
+    )
+    found = Localiser(cal).locate_robot(img)
+    assert found is not None
+    assert heading_error(found.theta, theta) < math.radians(2)
+    assert found.front_px[0] - found.rear_px[0] == pytest.approx(du, abs=0.5)
+
+
+def test_no_robot_gives_none_with_a_reason(world: World) -> None:
+    cal = default_calibration(world.field_size)
+    loc = Localiser(cal)
+    img = Renderer(world, cal, RenderOptions(noise=5, blur=1, lighting=0.3)).render(
+        None, np.random.default_rng(0)
+    )
+    result = loc.process(img)
+    assert result.robot is None
+    assert "not in view" in result.reason
+    assert len(result.obstacles) == len(world.obstacles)
+    assert result.to_json()["robot"] is None
+
+
+def test_robot_at_the_image_edge_is_null_or_correct(world: World) -> None:
+    """Sweep the robot out through the left image border, heading out: each answer is either
+    ``None`` or right; once a disc is cut by the border, it is ``None``."""
+    cal = default_calibration(world.field_size)
+    render = Renderer(world, cal, RenderOptions(noise=3, blur=0.8))
+    loc = Localiser(cal)
+    rng = np.random.default_rng(3)
+    answers = 0
+    for x in np.linspace(0.15, -0.12, 28):
+        pose = (float(x), 1.0, math.pi)
+        found = loc.locate_robot(render.render(pose, rng))
+        front_u = cal.world_to_pixel([[x - 0.04, 1.0]])[0, 0]
+        if front_u - 3.5 < 0:  # the front disc touches the border
+            assert found is None
+        if found is not None:
+            answers += 1
+            assert math.hypot(found.x - x, found.y - 1.0) <= 0.01
+            assert heading_error(found.theta, math.pi) <= math.radians(3)
+    assert answers >= 5
+
+
+@pytest.mark.parametrize("direction", [0.0, math.pi / 2, math.pi, 4.0])
+def test_partly_covered_marker_is_null_or_correct(world: World, direction: float) -> None:
+    """A dark occluder (e.g. a tall obstacle seen in perspective) slides over the front disc:
+    the localiser may give up, but never reports a wrong pose."""
+    cal = default_calibration(world.field_size)
+    render = Renderer(world, cal, RenderOptions(noise=3, blur=0.8))
+    loc = Localiser(cal)
+    rng = np.random.default_rng(5)
+    pose = (0.5, 0.6, 0.4)
+    centre = cal.world_to_pixel([[0.5 + 0.04 * math.cos(0.4), 0.6 + 0.04 * math.sin(0.4)]])[0]
+    refused = 0
+    for cover in np.linspace(0.1, 1.0, 10):
+        img = render.render(pose, rng)
+        # A half-plane occluder whose edge crosses the disc; ``cover`` of its diameter hidden.
+        r = 0.03 * cal.pixels_per_metre(pose[:2])
+        n = np.array([math.cos(direction), math.sin(direction)])
+        edge = centre + n * r * (1 - 2 * cover)
+        vv, uu = np.mgrid[0 : img.shape[0], 0 : img.shape[1]]
+        hidden = ((uu - edge[0]) * n[0] + (vv - edge[1]) * n[1]) > 0
+        hidden &= np.hypot(uu - centre[0], vv - centre[1]) < 3 * r
+        img[hidden] = (25, 25, 25)
+        img = cv2.GaussianBlur(img, (0, 0), 0.6)
+        found = loc.locate_robot(img)
+        if found is None:
+            refused += 1
+            continue
+        assert math.hypot(found.x - pose[0], found.y - pose[1]) <= 0.01, cover
+        assert heading_error(found.theta, pose[2]) <= math.radians(3), cover
+    assert refused >= 4  # at least the mostly hidden cases are refused
+
+
+def test_a_stray_green_object_does_not_fool_the_pairing(world: World) -> None:
+    cal = default_calibration(world.field_size)
+    img = Renderer(world, cal, RenderOptions(noise=3)).render(
+        (2.0, 1.1, -1.0), np.random.default_rng(1)
+    )
+    cv2.circle(img, (40, 40), 3, (0, 200, 0), -1)  # a green disc far from any blue one
+    found = Localiser(cal).locate_robot(img)
+    assert found is not None
+    assert math.hypot(found.x - 2.0, found.y - 1.1) < 0.01
+
+
+def test_covariance_is_consistent(world: World) -> None:
+    cal = default_calibration(world.field_size)
+    render = Renderer(world, cal, RenderOptions(noise=6.0, blur=0.8))
+    loc = Localiser(cal)
+    rng = np.random.default_rng(11)
+    errs, sds = [], []
+    for _ in range(40):
+        found = loc.locate_robot(render.render((1.0, 1.0, 0.3), rng))
+        assert found is not None
+        c = found.covariance
+        assert c.shape == (3, 3)
+        np.testing.assert_allclose(c, c.T)
+        assert np.all(np.linalg.eigvalsh(c) > 0)
+        errs.append(found.theta - 0.3)
+        sds.append(math.sqrt(c[2, 2]))
+    # The reported heading std is conservative (the weighted-centroid formula ignores that
+    # blur averages noise and that edge weights are clipped) but not by more than 4 times.
+    ratio = float(np.std(errs)) / float(np.mean(sds))
+    assert 1 / 4 < ratio < 1.2
+
+
+def test_bigger_markers_work_too(world: World) -> None:
+    markers = MarkerSpec(
+        front_bgr=(0, 220, 220), rear_bgr=(200, 0, 200), diameter=0.08, spacing=0.1
+    )
+    cal = default_calibration(world.field_size)
+    img = Renderer(world, cal, RenderOptions(noise=3), markers).render(
+        (1.2, 1.9, 2.0), np.random.default_rng(2)
+    )
+    found = Localiser(cal, markers).locate_robot(img)
+    assert found is not None
+    assert math.hypot(found.x - 1.2, found.y - 1.9) < 0.01
+    assert heading_error(found.theta, 2.0) < math.radians(3)
+    # The default (green/blue) detector does not see yellow/magenta markers.
+    assert Localiser(cal).locate_robot(img) is None
+
+
+def test_bad_images_are_refused(world: World, tmp_path: Path) -> None:
+    cal = default_calibration(world.field_size)
+    loc = Localiser(cal)
+    with pytest.raises(ImageError, match=r"is 640 x 480 px but the calibration is for 320 x 240"):
+        loc.process(np.zeros((480, 640, 3), np.uint8))
+    with pytest.raises(ImageError, match="3-channel BGR"):
+        loc.process(np.zeros((240, 320), np.uint8))
+    with pytest.raises(ImageError, match="8-bit"):
+        loc.process(np.zeros((240, 320, 3), np.float32))
+    with pytest.raises(ImageError, match="expected an image array"):
+        loc.process(None)
+    bad = tmp_path / "bad.png"
+    bad.write_bytes(b"\x89PNG\r\n\x1a\n garbage")
+    with pytest.raises(ImageError, match="cannot decode"):
+        read_image(bad)
+    with pytest.raises(ImageError, match="no such image"):
+        read_image(tmp_path / "none.png")
+
+
+def test_bad_detector_settings(world: World) -> None:
+    cal = default_calibration(world.field_size)
+    with pytest.raises(VisionError, match="floor_chroma < min_chroma"):
+        RobotDetector(cal, min_chroma=10, floor_chroma=20)
+    with pytest.raises(VisionError, match="same hue class"):
+        RobotDetector(cal, MarkerSpec(front_bgr=(0, 200, 0), rear_bgr=(10, 250, 10)))
+    with pytest.raises(VisionError, match="overlap"):
+        MarkerSpec(diameter=0.1, spacing=0.05)
+    with pytest.raises(VisionError, match="too grey"):
+        MarkerSpec(front_bgr=(120, 120, 120))
