@@ -1,0 +1,159 @@
+"""Clamped B-splines of the flat outputs (paper Sec. III.B.2), time in seconds, positions in metres.
+
+A :class:`SplineBasis` fixes the *structure*: degree ``d``, number of polynomial pieces ``N``,
+smoothness ``s`` (the curve is C^(s-1) at the interior breakpoints) and the horizon ``T``. The
+knots are uniform on ``[0, T]``, the ends are clamped (multiplicity ``d + 1``) and every interior
+breakpoint has multiplicity ``d + 1 - s``, which gives
+
+    n = N (d + 1 - s) + s
+
+control points. This is the paper's ``n = N (r - s) + s`` with the paper's ``r`` read as the
+spline *order* ``d + 1`` (OPTRAGEN's convention). Piece ``j`` (the span between breakpoints ``j``
+and ``j + 1``) depends on exactly ``d + 1`` consecutive control points, :meth:`SplineBasis.support`;
+a piece lies in the convex hull of those points, which is what makes the feasible-set
+constraints linear (paper Eqs. 2-3).
+
+Design matrices (value and derivatives at given times) are built once per structure and reused:
+``S^(k)(t_i) = M_k[i] @ P`` for control points ``P`` (n x 2).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.interpolate import BSpline
+
+from hierplan.trajectory.errors import SplineError
+
+__all__ = ["SplineBasis", "SplineTrajectory"]
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class SplineBasis:
+    """Structure of a clamped B-spline on ``[0, horizon]`` seconds.
+
+    Raises:
+        SplineError: (from ``__post_init__``) degree < 1, pieces < 1, smoothness outside
+            ``[1, degree]`` or a non-positive/non-finite horizon.
+    """
+
+    degree: int = 3
+    pieces: int = 8
+    smoothness: int = 3
+    horizon: float = 4.0
+
+    def __post_init__(self) -> None:
+        if self.degree < 1:
+            raise SplineError(f"degree must be >= 1, got {self.degree}")
+        if self.pieces < 1:
+            raise SplineError(f"pieces must be >= 1, got {self.pieces}")
+        if not 1 <= self.smoothness <= self.degree:
+            raise SplineError(
+                f"smoothness must be in [1, degree={self.degree}], got {self.smoothness}"
+            )
+        if not (np.isfinite(self.horizon) and self.horizon > 0):
+            raise SplineError(f"horizon must be a positive number of seconds, got {self.horizon}")
+
+    @property
+    def n_control(self) -> int:
+        """Number of control points, ``N (d + 1 - s) + s``."""
+        return self.pieces * (self.degree + 1 - self.smoothness) + self.smoothness
+
+    @cached_property
+    def breakpoints(self) -> FloatArray:
+        """The ``N + 1`` piece boundaries (s), uniform on ``[0, T]``."""
+        return np.linspace(0.0, self.horizon, self.pieces + 1)
+
+    @cached_property
+    def knots(self) -> FloatArray:
+        """Full clamped knot vector (s), length ``n + d + 1``."""
+        d, bp = self.degree, self.breakpoints
+        mult = d + 1 - self.smoothness
+        inner = np.repeat(bp[1:-1], mult)
+        return np.concatenate([np.full(d + 1, 0.0), inner, np.full(d + 1, self.horizon)])
+
+    def support(self, piece: int) -> range:
+        """Indices of the ``d + 1`` control points that define piece ``piece`` (0-based)."""
+        if not 0 <= piece < self.pieces:
+            raise SplineError(f"piece must be in [0, {self.pieces}), got {piece}")
+        start = piece * (self.degree + 1 - self.smoothness)
+        return range(start, start + self.degree + 1)
+
+    def piece_of(self, t: float) -> int:
+        """Index of the piece that contains time ``t`` (clipped to ``[0, T]``)."""
+        j = int(np.floor(np.clip(t, 0.0, self.horizon) / self.horizon * self.pieces))
+        return min(max(j, 0), self.pieces - 1)
+
+    def design(self, times: ArrayLike, derivative: int = 0) -> FloatArray:
+        """Matrix ``M`` (len(times) x n) with ``S^(derivative)(times) = M @ P``.
+
+        Times outside ``[0, T]`` are clipped: the curve is only defined on its horizon.
+        """
+        t = np.clip(np.atleast_1d(np.asarray(times, dtype=np.float64)), 0.0, self.horizon)
+        n = self.n_control
+        spl = BSpline(self.knots, np.eye(n), self.degree, extrapolate=False)
+        m = spl.derivative(derivative)(t) if derivative else spl(t)
+        # BSpline leaves the right end point of a clamped spline at NaN with extrapolate=False;
+        # evaluate it as the left limit there.
+        bad = ~np.isfinite(m).all(axis=1)
+        if bad.any():
+            spl_e = BSpline(self.knots, np.eye(n), self.degree, extrapolate=True)
+            f = spl_e.derivative(derivative) if derivative else spl_e
+            m[bad] = f(t[bad])
+        return np.asarray(m, dtype=np.float64)
+
+    def fit(self, times: ArrayLike, points: ArrayLike) -> FloatArray:
+        """Least-squares control points (n x 2) of the curve through ``points`` at ``times``."""
+        m = self.design(times)
+        sol, *_ = np.linalg.lstsq(m, np.asarray(points, dtype=np.float64), rcond=None)
+        return np.asarray(sol, dtype=np.float64)
+
+
+@dataclass(frozen=True)
+class SplineTrajectory:
+    """A planar trajectory: ``basis`` and control points (n x 2, metres), starting at
+    ``start_time`` (s, on the caller's clock). Evaluate with local or absolute time."""
+
+    basis: SplineBasis
+    control_points: FloatArray
+    start_time: float = 0.0
+    _splines: dict[int, BSpline] = field(
+        default_factory=dict, init=False, repr=False, compare=False
+    )
+
+    def __post_init__(self) -> None:
+        cp = np.asarray(self.control_points, dtype=np.float64)
+        if cp.shape != (self.basis.n_control, 2):
+            raise SplineError(f"control_points must be ({self.basis.n_control}, 2), got {cp.shape}")
+        if not np.all(np.isfinite(cp)):
+            raise SplineError("a control point is NaN or infinite")
+        object.__setattr__(self, "control_points", cp)
+
+    @property
+    def end_time(self) -> float:
+        """Absolute time (s) at which the horizon ends."""
+        return self.start_time + self.basis.horizon
+
+    def _spline(self, derivative: int) -> BSpline:
+        if derivative not in self._splines:
+            base = BSpline(self.basis.knots, self.control_points, self.basis.degree)
+            self._splines[derivative] = base.derivative(derivative) if derivative else base
+        return self._splines[derivative]
+
+    def local(self, tau: ArrayLike, derivative: int = 0) -> FloatArray:
+        """``S^(derivative)`` at local times ``tau`` (s since start), clipped to ``[0, T]``.
+
+        Returns an array (len(tau) x 2) for array input, (2,) for a scalar.
+        """
+        t = np.asarray(tau, dtype=np.float64)
+        out = self._spline(derivative)(np.clip(t, 0.0, self.basis.horizon))
+        return np.asarray(out, dtype=np.float64)
+
+    def at(self, t: ArrayLike, derivative: int = 0) -> FloatArray:
+        """``S^(derivative)`` at absolute times ``t`` (s)."""
+        return self.local(np.asarray(t, dtype=np.float64) - self.start_time, derivative)

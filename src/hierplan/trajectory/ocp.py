@@ -1,0 +1,434 @@
+"""The mid-level optimal control problem (paper Eq. 4 with the RHC cost of Sec. III.B.4).
+
+Decision variables: the control points ``P`` (n x 2, metres) of a clamped B-spline of the flat
+outputs (x, y) over the horizon ``[0, T]`` (:mod:`hierplan.trajectory.bspline`).
+
+Cost::
+
+    |S(T) - target|^2 / (u_max T)^2  +  w_acc * (T^2 / u_max^2) * mean_c |S''(t_c)|^2
+
+(the paper's terminal distance to the current waypoint, normalised by the distance the robot can
+cover in one horizon, plus a small acceleration term that makes the optimum unique and smooth).
+
+Constraints:
+
+* **initial state**: ``S(0) = p0``; the heading through the direction of the first derivative,
+  ``cross(h, S'(0)) = 0`` and ``dot(h, S'(0)) = v0`` with ``h = (cos theta, sin theta)``, both
+  *linear* in ``P``. ``v0`` is either fixed to the previous plan's speed (continuity) or free in
+  ``[v_min, u_max]``. The acceleration ``S''(0)`` is fixed to the previous plan's (rotated into the
+  measured heading) when continuing, which keeps the wheel speeds continuous between plans.
+* **feasible sets** (paper Eqs. 2-3): every one of the ``d + 1`` control points of piece ``j`` lies
+  in the set assigned to piece ``j``, ``A_j P_i <= b_j - margin``: linear, and by the convex-hull
+  property the *whole continuous curve* is then inside the union of the sets.
+* **wheel limits** through flatness at collocation points. With ``c = x' y'' - y' x''`` and
+  ``v^2 = x'^2 + y'^2``, ``u_{r,l} = v +- (L/2) c / v^2``; multiplying by ``v^2 > 0`` gives the
+  division-free form ``u_min v^2 <= v^3 +- (L/2) c <= u_max v^2``.
+* **minimum forward speed** ``v^2 >= v_min^2`` at the collocation points.
+
+Why a minimum speed instead of ``atan2``: the wheels cannot reverse, so the robot never needs
+``v = 0`` while moving; the kinematic model (Eqs. 6-8) takes wheel speeds as inputs, so the plan
+may start at ``v_min`` even when the robot is at rest. That keeps the heading ``atan2(y', x')`` and
+the turn rate ``c / v^2`` defined everywhere on the horizon, with no singularity, for any initial
+heading including one facing away from the goal (the robot then turns on an arc). Stopping is not
+done by the OCP but by the controlled stop of :mod:`hierplan.trajectory.rhc`.
+
+The NLP is built once per structure (spline, collocation, the padded number of set edges) as a
+CasADi ``nlpsol`` Function and called with parameters, warm-started from a guess.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import os
+import time
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import casadi as ca
+import numpy as np
+from numpy.typing import NDArray
+
+from hierplan.geometry import ConvexPolygon
+from hierplan.trajectory.bspline import SplineBasis, SplineTrajectory
+from hierplan.trajectory.certificate import Certificate, certify
+from hierplan.trajectory.errors import PlanInputError
+from hierplan.world import Robot
+
+__all__ = ["SOLVERS", "FeasibleSetOCP", "InitialState", "OCPConfig", "OCPResult", "quiet"]
+
+FloatArray = NDArray[np.float64]
+
+#: Solver back ends accepted by :class:`OCPConfig` (``nlpsol`` plugin names).
+SOLVERS = ("ipopt", "sqpmethod")
+
+
+@contextlib.contextmanager
+def quiet() -> Iterator[None]:
+    """Silence C-level stdout while a solver runs (some plugins print despite their options)."""
+    try:
+        fd = os.dup(1)
+    except OSError:  # no stdout to silence
+        yield
+        return
+    try:
+        with open(os.devnull, "wb") as null:
+            os.dup2(null.fileno(), 1)
+            try:
+                yield
+            finally:
+                os.dup2(fd, 1)
+    finally:
+        os.close(fd)
+
+
+@dataclass(frozen=True)
+class OCPConfig:
+    """Structure and tuning of the OCP.
+
+    Attributes:
+        degree, pieces, smoothness, horizon: the spline (see :class:`SplineBasis`); seconds.
+        collocation: collocation points per piece for the wheel and speed constraints.
+        min_speed_fraction: ``v_min = min_speed_fraction * u_max`` (see the module doc).
+        wheel_margin_fraction: the collocation bounds are tightened by this fraction of
+            ``u_max`` so the dense-grid certificate holds between collocation points.
+        set_margin: metres kept between the control points and the set boundaries.
+        accel_weight: weight of the acceleration smoothness term.
+        solver: ``"ipopt"`` or ``"sqpmethod"`` (qpOASES QPs).
+        max_iter: solver iteration limit.
+        max_set_edges: rows reserved per set; sets with more edges rebuild a larger structure.
+    """
+
+    degree: int = 3
+    pieces: int = 8
+    smoothness: int = 3
+    horizon: float = 4.0
+    collocation: int = 3
+    min_speed_fraction: float = 0.1
+    wheel_margin_fraction: float = 0.03
+    set_margin: float = 1e-3
+    accel_weight: float = 1e-2
+    solver: str = "sqpmethod"
+    max_iter: int = 50
+    max_set_edges: int = 8
+
+    def basis(self) -> SplineBasis:
+        """The spline structure."""
+        return SplineBasis(self.degree, self.pieces, self.smoothness, self.horizon)
+
+    def validate(self) -> None:
+        """Raise :class:`PlanInputError` naming the first unusable field."""
+        if self.solver not in SOLVERS:
+            raise PlanInputError(f"solver must be one of {', '.join(SOLVERS)}, got {self.solver!r}")
+        if self.smoothness < 2:
+            raise PlanInputError(
+                f"smoothness must be >= 2 (wheel speeds need S''), got {self.smoothness}"
+            )
+        if self.collocation < 1:
+            raise PlanInputError(f"collocation must be >= 1, got {self.collocation}")
+        if not 0.0 < self.min_speed_fraction < 0.5:
+            raise PlanInputError(
+                f"min_speed_fraction must be in (0, 0.5), got {self.min_speed_fraction}"
+            )
+        if not 0.0 <= self.wheel_margin_fraction < 0.2:
+            raise PlanInputError(
+                f"wheel_margin_fraction must be in [0, 0.2), got {self.wheel_margin_fraction}"
+            )
+        if self.max_iter < 1:
+            raise PlanInputError(f"max_iter must be >= 1, got {self.max_iter}")
+        self.basis()  # raises SplineError on a bad spline
+
+
+@dataclass(frozen=True)
+class InitialState:
+    """Where the new plan starts: position (m), heading (rad), and optionally the speed (m/s)
+    and the planar acceleration (m/s^2) to continue from the previous plan (``None`` = free)."""
+
+    x: float
+    y: float
+    theta: float
+    speed: float | None = None
+    accel: tuple[float, float] | None = None
+
+    def validate(self) -> None:
+        """Raise :class:`PlanInputError` on a non-finite entry."""
+        vals = [self.x, self.y, self.theta]
+        if self.speed is not None:
+            vals.append(self.speed)
+        if self.accel is not None:
+            vals.extend(self.accel)
+        if not all(math.isfinite(v) for v in vals):
+            raise PlanInputError(f"initial state has a NaN or infinite entry: {self}")
+
+
+@dataclass(frozen=True)
+class OCPResult:
+    """Outcome of one solve. ``trajectory`` is set only when the solver converged AND the
+    certificate holds (``ok``)."""
+
+    ok: bool
+    status: str
+    iterations: int
+    solve_ms: float
+    cost: float
+    trajectory: SplineTrajectory | None
+    certificate: Certificate | None
+    control_points: FloatArray | None
+
+
+class _Structure:
+    """One built NLP: the CasADi solver and the index layout of its parameters and constraints."""
+
+    def __init__(self, robot: Robot, cfg: OCPConfig, m: int) -> None:
+        basis = cfg.basis()
+        self.m = m
+        n, N = basis.n_control, basis.pieces
+        umax, umin, L = robot.max_wheel_speed, robot.min_wheel_speed, robot.wheel_separation
+        marg = cfg.wheel_margin_fraction * umax
+        hi, lo = umax - marg, umin + marg
+        vmin = cfg.min_speed_fraction * umax
+        # Collocation: t = 0 (where a free initial acceleration could otherwise hide a sharp
+        # turn) and ``collocation`` evenly spaced points in every piece up to its end.
+        frac = np.arange(1, cfg.collocation + 1) / cfg.collocation
+        tc = np.concatenate(
+            [[0.0], *[basis.breakpoints[j] + frac * (cfg.horizon / N) for j in range(N)]]
+        )
+        self.tc = tc
+        M1, M2 = ca.DM(basis.design(tc, 1)), ca.DM(basis.design(tc, 2))
+        X = ca.SX.sym("P", n, 2)
+        p0, h, tgt, acc = (ca.SX.sym(s, 2) for s in ("p0", "h", "target", "acc"))
+        A = ca.SX.sym("A", N * m, 2)
+        b = ca.SX.sym("b", N * m)
+        d1, d2 = ca.mtimes(M1, X), ca.mtimes(M2, X)
+        v2 = d1[:, 0] ** 2 + d1[:, 1] ** 2
+        cr = d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]
+        v3 = v2**1.5
+        s3, s2 = 1.0 / umax**3, 1.0 / umax**2
+        g: list[Any] = [
+            (v3 + 0.5 * L * cr - hi * v2) * s3,  # right wheel <= max
+            (lo * v2 - v3 - 0.5 * L * cr) * s3,  # right wheel >= min
+            (v3 - 0.5 * L * cr - hi * v2) * s3,  # left wheel <= max
+            (lo * v2 - v3 + 0.5 * L * cr) * s3,  # left wheel >= min
+            (vmin**2 - v2) * s2,  # minimum forward speed
+        ]
+        for j in range(N):
+            Aj, bj = A[j * m : (j + 1) * m, :], b[j * m : (j + 1) * m]
+            for i in basis.support(j):
+                g.append(ca.mtimes(Aj, X[i, :].T) - bj)
+        n_ineq = int(sum(gi.shape[0] for gi in g))
+        s10 = ca.mtimes(ca.DM(basis.design([0.0], 1)), X).T
+        s20 = ca.mtimes(ca.DM(basis.design([0.0], 2)), X).T
+        g.append(h[0] * s10[1] - h[1] * s10[0])  # velocity parallel to the heading
+        g.append(h[0] * s10[0] + h[1] * s10[1])  # ... and forward: the speed v0
+        g.append(s20 - acc)  # acceleration continuity (bounds switch it on or off)
+        G = ca.vertcat(*g)
+        ST = ca.mtimes(ca.DM(basis.design([cfg.horizon])), X).T
+        reach = umax * cfg.horizon
+        f = ca.sumsqr(ST - tgt) / reach**2 + cfg.accel_weight * ca.sumsqr(d2) / len(tc) * (
+            cfg.horizon**2 / umax**2
+        )
+        self.p_layout = (2, 2, 2, 2, N * m * 2, N * m)
+        P = ca.vertcat(p0, h, tgt, acc, ca.vec(A), b)
+        self.cost_fn = ca.Function("terminal", [ca.vec(X), P], [ca.sumsqr(ST - tgt)])
+        x = ca.vec(X)  # column-major: all x coordinates, then all y
+        nlp = {"x": x, "p": P, "f": f, "g": G}
+        # Cold solves (first plan, retries) always use IPOPT, whose restoration phase copes with
+        # a poor guess; warm receding-horizon steps use ``cfg.solver`` (see _build).
+        self.solver = _build(nlp, "ipopt", cfg.max_iter, warm=False)
+        self.warm_solver = _build(nlp, cfg.solver, cfg.max_iter, warm=True)
+        self.duals: tuple[FloatArray, FloatArray] | None = None
+        self.n, self.N, self.n_ineq, self.ng = n, N, n_ineq, int(G.shape[0])
+        self.vmin, self.umax = vmin, umax
+
+
+#: Solver return codes whose point is used if (and only if) it passes the certificate.
+_USABLE = (
+    "Search_Direction_Becomes_Too_Small",
+    "Maximum_Iterations_Exceeded",
+    "Solved_To_Acceptable_Level",
+)
+
+
+def _build(nlp: dict[str, Any], solver: str, max_iter: int, warm: bool) -> Any:
+    """A CasADi ``nlpsol`` for ``nlp`` with the solver's prints silenced.
+
+    ``"sqpmethod"`` is CasADi's SQP with a BFGS Hessian (always positive definite, so no
+    convexification of the indefinite Lagrangian is needed) and the dense active-set QP solver
+    DAQP: on this small, warm-started problem it needs a few cheap iterations where IPOPT's
+    interior point needs ~10-20 iterations of ~1-2 ms each (measured in bench_trajectory).
+    """
+    if solver == "ipopt":
+        ip: dict[str, Any] = {
+            "print_level": 0,
+            "sb": "yes",
+            "max_iter": max_iter,
+            "tol": 1e-7,
+            "acceptable_tol": 1e-5,
+            "acceptable_iter": 3,
+        }
+        if warm:
+            ip.update(
+                {
+                    "warm_start_init_point": "yes",
+                    "mu_init": 1e-4,
+                    "warm_start_bound_push": 1e-6,
+                    "warm_start_mult_bound_push": 1e-6,
+                }
+            )
+        opts: dict[str, Any] = {
+            "expand": True,
+            "print_time": False,
+            "error_on_fail": False,
+            "ipopt": ip,
+        }
+    else:
+        opts = {
+            "expand": True,
+            "print_time": False,
+            "show_eval_warnings": False,
+            "print_header": False,
+            "print_iteration": False,
+            "print_status": False,
+            "error_on_fail": False,
+            "max_iter": max_iter,
+            "hessian_approximation": "limited-memory",
+            "elastic_mode": True,
+            "tol_pr": 1e-7,
+            "tol_du": 1e-4,
+            "qpsol": "daqp",
+            "qpsol_options": {"error_on_fail": False},
+        }
+    with quiet():  # qpOASES prints a banner when it is created
+        return ca.nlpsol("ocp", solver, nlp, opts)
+
+
+class FeasibleSetOCP:
+    """The feasible-set OCP for one robot; solvers are built lazily and cached per structure.
+
+    Raises:
+        PlanInputError: (constructor) an unusable :class:`OCPConfig`.
+    """
+
+    def __init__(self, robot: Robot, config: OCPConfig | None = None) -> None:
+        self.robot = robot
+        self.config = config or OCPConfig()
+        self.config.validate()
+        self.basis = self.config.basis()
+        self._structures: dict[int, _Structure] = {}
+
+    def structure(self, max_edges: int) -> _Structure:
+        """The built NLP for sets of up to ``max_edges`` edges (rounded up to a bucket)."""
+        m = max(3, max_edges)
+        if m not in self._structures:
+            self._structures[m] = _Structure(self.robot, self.config, m)
+        return self._structures[m]
+
+    def warm_up(self) -> None:
+        """Build the default structure now (takes a fraction of a second), not at the first solve."""
+        self.structure(self.config.max_set_edges)
+
+    def solve(
+        self,
+        state: InitialState,
+        target: Sequence[float],
+        piece_sets: Sequence[ConvexPolygon],
+        guess: FloatArray,
+        start_time: float = 0.0,
+        warm: bool = False,
+    ) -> OCPResult:
+        """Solve from ``state`` towards ``target`` (m) with piece ``j`` inside ``piece_sets[j]``.
+
+        ``guess`` (n x 2) is the initial point (e.g. the previous plan shifted by one period);
+        with ``warm`` the multipliers of the last successful solve of the same structure are
+        reused and the barrier starts small (a receding-horizon step).
+        The result is ``ok`` only when the solver converged and :func:`certify` accepts the
+        trajectory on a dense grid. Solver failure is reported in the result, never raised.
+
+        Raises:
+            PlanInputError: NaN in the state, target or guess; wrong number of sets.
+        """
+        state.validate()
+        cfg, basis = self.config, self.basis
+        tgt = np.asarray(target, dtype=np.float64)
+        if tgt.shape != (2,) or not np.all(np.isfinite(tgt)):
+            raise PlanInputError(f"target must be two finite numbers, got {target!r}")
+        if len(piece_sets) != basis.pieces:
+            raise PlanInputError(
+                f"need one feasible set per piece ({basis.pieces}), got {len(piece_sets)}"
+            )
+        guess = np.asarray(guess, dtype=np.float64)
+        if guess.shape != (basis.n_control, 2) or not np.all(np.isfinite(guess)):
+            raise PlanInputError(
+                f"guess must be finite control points of shape ({basis.n_control}, 2)"
+            )
+        st = self.structure(max(len(s.b) for s in piece_sets))
+        m = st.m
+        p0 = np.array([state.x, state.y])
+        A = np.zeros((st.N * m, 2))
+        b = np.ones(st.N * m)  # padding rows read 0 <= 1
+        for j, s in enumerate(piece_sets):
+            k = len(s.b)
+            A[j * m : j * m + k] = s.A
+            bj = s.b - cfg.set_margin
+            if j == 0:
+                # The robot may sit a hair outside its set (integration, noise): let the first
+                # piece start where the robot is instead of declaring the problem infeasible.
+                bj = np.maximum(bj, s.A @ p0 + 1e-6)
+            b[j * m : j * m + k] = bj
+        h = np.array([math.cos(state.theta), math.sin(state.theta)])
+        acc = np.zeros(2) if state.accel is None else np.asarray(state.accel, dtype=np.float64)
+        p = np.concatenate([p0, h, tgt, acc, A.T.ravel(), b])
+        lbg = np.full(st.ng, -np.inf)
+        ubg = np.zeros(st.ng)
+        i0 = st.n_ineq
+        lbg[i0] = ubg[i0] = 0.0
+        if state.speed is None:
+            lbg[i0 + 1], ubg[i0 + 1] = st.vmin, st.umax
+        else:
+            v0 = float(np.clip(state.speed, st.vmin, st.umax))
+            lbg[i0 + 1] = ubg[i0 + 1] = v0
+        if state.accel is None:
+            lbg[i0 + 2 :], ubg[i0 + 2 :] = -np.inf, np.inf
+        else:
+            lbg[i0 + 2 :] = ubg[i0 + 2 :] = 0.0
+        n = st.n
+        lbx = np.full(2 * n, -np.inf)
+        ubx = np.full(2 * n, np.inf)
+        lbx[0] = ubx[0] = p0[0]
+        lbx[n] = ubx[n] = p0[1]
+        x0 = guess.T.ravel().copy()
+        x0[0], x0[n] = p0
+        t0 = time.perf_counter()
+        args: dict[str, Any] = {"x0": x0, "p": p, "lbg": lbg, "ubg": ubg, "lbx": lbx, "ubx": ubx}
+        solver = st.solver
+        if warm:
+            solver = st.warm_solver
+            if st.duals is not None:
+                args["lam_x0"], args["lam_g0"] = st.duals
+        with quiet():
+            sol = solver(**args)
+        ms = (time.perf_counter() - t0) * 1e3
+        try:
+            stats = solver.stats()
+        except RuntimeError:  # some plugins fail to report a status string on error
+            stats = {"return_status": "no status", "success": False}
+        status = str(stats.get("return_status", "unknown"))
+        iters = int(stats.get("iter_count", -1))
+        xs = np.asarray(sol["x"], dtype=np.float64).ravel()
+        cp = xs.reshape(2, n).T.copy()
+        cost = float(st.cost_fn(xs, p))
+        # The certificate below is what makes a plan safe to follow; an SQP run that stopped on
+        # a too-small step or the iteration limit is still used when the certificate holds.
+        usable = bool(stats.get("success", False)) or status in _USABLE
+        if not usable or not np.all(np.isfinite(cp)):
+            return OCPResult(False, status, iters, ms, cost, None, None, cp)
+        st.duals = (
+            np.asarray(sol["lam_x"], dtype=np.float64).ravel(),
+            np.asarray(sol["lam_g"], dtype=np.float64).ravel(),
+        )
+        traj = SplineTrajectory(basis, cp, start_time)
+        cert = certify(traj, piece_sets, self.robot, state=state, tol=1e-6)
+        if not cert.ok:
+            return OCPResult(False, f"certificate: {cert.reason}", iters, ms, cost, None, cert, cp)
+        return OCPResult(True, status, iters, ms, cost, traj, cert, cp)

@@ -1,0 +1,367 @@
+"""Receding-horizon control around the feasible-set OCP (paper Sec. III.B.4, Fig. 11).
+
+Every period ``dT`` the planner solves the OCP from the measured pose over the horizon ``T``
+towards the current waypoint and the robot follows the new trajectory until the next solve. The
+waypoint advances once the cost-to-go (the distance between the end of the plan and the
+waypoint) falls below ``advance_threshold``. Pieces are assigned to feasible sets by following
+the robot's progress: the first piece gets the furthest set (in order) that contains the robot,
+each later piece moves on to the next set once the guess (the previous plan shifted by ``dT``)
+puts all of that piece's control points inside it. When the waypoint is beyond the last assigned
+set the end of the plan is pulled into that set's overlap with the next one, so the following
+solve can assign pieces there.
+
+Failure handling: a failed or uncertified solve is retried once without the speed/acceleration
+continuity; if that fails too, the robot keeps following the last certified trajectory while it
+has enough time left, and otherwise performs a *controlled stop*: it keeps travelling along the
+last certified path (so it stays inside the sets) with both wheel speeds scaled by a factor that
+falls linearly from 1 to 0 over ``stop_time`` seconds. Every command goes through
+:func:`clamp_wheels`, so a command outside ``[min_wheel_speed, max_wheel_speed]`` is never issued
+(the pair (0, 0), motors stopped, is always allowed).
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from shapely.geometry import Point, Polygon
+from shapely.ops import nearest_points
+
+from hierplan.geometry import ConvexPolygon
+from hierplan.trajectory.bspline import SplineTrajectory
+from hierplan.trajectory.errors import PlanInputError
+from hierplan.trajectory.flatness import wheel_speeds
+from hierplan.trajectory.guess import rollout_guess, shifted_guess
+from hierplan.trajectory.ocp import FeasibleSetOCP, InitialState, OCPConfig, OCPResult
+from hierplan.world import Robot
+
+__all__ = [
+    "PlannerState",
+    "RHCConfig",
+    "RecedingHorizonPlanner",
+    "StepReport",
+    "assign_sets",
+    "clamp_wheels",
+]
+
+FloatArray = NDArray[np.float64]
+
+
+class PlannerState(enum.Enum):
+    """What the planner is doing after a step (maps onto ``PlannerStatus`` codes in the node)."""
+
+    NO_PLAN = "no_plan"
+    OK = "ok"
+    FALLBACK = "fallback"  # solve failed, following the last certified trajectory
+    STOPPING = "stopping"  # solve failed, controlled stop
+    GOAL_REACHED = "goal_reached"
+
+
+@dataclass(frozen=True)
+class RHCConfig:
+    """Receding-horizon settings (seconds, metres).
+
+    Attributes:
+        period: ``dT``, time between solves.
+        advance_threshold: cost-to-go (m) below which the next waypoint becomes the target.
+        goal_tolerance: the goal is reached when the robot is this close to the last waypoint.
+        stop_time: duration of a controlled stop from full speed.
+        ocp: the OCP structure; its ``horizon`` is ``T``.
+    """
+
+    period: float = 0.1
+    advance_threshold: float = 0.05
+    goal_tolerance: float = 0.05
+    stop_time: float = 0.5
+    ocp: OCPConfig = field(default_factory=OCPConfig)
+
+    @property
+    def horizon(self) -> float:
+        """``T`` in seconds."""
+        return self.ocp.horizon
+
+    def with_horizon(self, horizon: float) -> RHCConfig:
+        """A copy with another horizon ``T`` (s)."""
+        return replace(self, ocp=replace(self.ocp, horizon=horizon))
+
+    def validate(self) -> None:
+        """Raise :class:`PlanInputError` naming the first unusable field."""
+        for name in ("period", "advance_threshold", "goal_tolerance", "stop_time"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0):
+                raise PlanInputError(f"{name} must be a positive number, got {v}")
+        if self.period >= self.horizon:
+            raise PlanInputError(
+                f"period {self.period} s must be shorter than the horizon {self.horizon} s"
+            )
+        self.ocp.validate()
+
+
+@dataclass(frozen=True)
+class StepReport:
+    """Result of one receding-horizon step."""
+
+    state: PlannerState
+    message: str
+    solve_ms: float
+    iterations: int
+    solver_status: str
+    waypoint_index: int
+    piece_sets: tuple[int, ...]
+    trajectory: SplineTrajectory | None
+
+
+def clamp_wheels(u_left: float, u_right: float, robot: Robot) -> tuple[float, float]:
+    """The wheel command actually sent: NaN -> stop, else clipped into the robot's limits.
+
+    Zero on both wheels (stop) is always allowed; any other value is clipped into
+    ``[min_wheel_speed, max_wheel_speed]`` (m/s).
+    """
+    if not (math.isfinite(u_left) and math.isfinite(u_right)):
+        return 0.0, 0.0
+    if u_left == 0.0 and u_right == 0.0:
+        return 0.0, 0.0
+    lo, hi = robot.min_wheel_speed, robot.max_wheel_speed
+    return float(min(max(u_left, lo), hi)), float(min(max(u_right, lo), hi))
+
+
+def assign_sets(
+    control_points: FloatArray, support: Sequence[range], sets: Sequence[ConvexPolygon], first: int
+) -> list[int]:
+    """Monotone piece -> set indices from a guess: piece ``j`` moves on to the next set(s) when
+    all of its control points (``support[j]``) are inside (to 1 mm)."""
+    out: list[int] = []
+    k = first
+    for sup in support:
+        pts = control_points[list(sup)]
+        while k + 1 < len(sets) and all(sets[k + 1].contains(p, tol=1e-3) for p in pts):
+            k += 1
+        out.append(k)
+    return out
+
+
+def _overlap_target(a: ConvexPolygon, b: ConvexPolygon, point: FloatArray) -> FloatArray | None:
+    """The point of ``a ∩ b`` (shrunk by 1 cm where possible) nearest to ``point``."""
+    inter = Polygon(a.vertices).intersection(Polygon(b.vertices))
+    if inter.is_empty or inter.area <= 0:
+        return None
+    shrunk = inter.buffer(-0.01)
+    region = shrunk if (not shrunk.is_empty and shrunk.area > 0) else inter
+    near = nearest_points(region, Point(float(point[0]), float(point[1])))[0]
+    return np.array([near.x, near.y])
+
+
+class RecedingHorizonPlanner:
+    """Stateful RHC loop: :meth:`set_plan`, then :meth:`step` every period and :meth:`command`
+    as often as wheel commands are needed (times in seconds on one clock).
+
+    Raises:
+        PlanInputError: (constructor) an unusable configuration.
+    """
+
+    def __init__(self, robot: Robot, config: RHCConfig | None = None) -> None:
+        self.robot = robot
+        self.config = config or RHCConfig()
+        self.config.validate()
+        self.ocp = FeasibleSetOCP(robot, self.config.ocp)
+        self.basis = self.ocp.basis
+        self.sets: list[ConvexPolygon] = []
+        self.waypoints: FloatArray = np.zeros((0, 2))
+        self.waypoint_index = 0
+        self.progress = 0
+        self.trajectory: SplineTrajectory | None = None
+        self.goal_reached = False
+        # Controlled stop: (start time, local time on the trajectory at the start).
+        self._stop: tuple[float, float] | None = None
+
+    # -- inputs -------------------------------------------------------------------------------
+
+    def set_plan(self, sets: Sequence[ConvexPolygon], waypoints: ArrayLike) -> None:
+        """Install a global plan: sets ordered start..goal, waypoints (k x 2, m) start..goal.
+
+        Progress restarts at the first set and the second waypoint; the current trajectory is
+        kept so that the next solve continues smoothly.
+
+        Raises:
+            PlanInputError: no sets, fewer than 2 waypoints, or non-finite waypoints.
+        """
+        wp = np.asarray(waypoints, dtype=np.float64).reshape(-1, 2)
+        if len(sets) == 0:
+            raise PlanInputError("the plan has no feasible sets")
+        if wp.shape[0] < 2:
+            raise PlanInputError(f"the plan needs at least 2 waypoints, got {wp.shape[0]}")
+        if not np.all(np.isfinite(wp)):
+            raise PlanInputError("a waypoint is NaN or infinite")
+        self.sets = list(sets)
+        self.waypoints = wp
+        self.waypoint_index = 1
+        self.progress = 0
+        self.goal_reached = False
+
+    @property
+    def has_plan(self) -> bool:
+        """Whether a global plan is installed."""
+        return bool(self.sets)
+
+    @property
+    def stopping(self) -> bool:
+        """Whether a controlled stop is in progress (or finished)."""
+        return self._stop is not None
+
+    # -- outputs ------------------------------------------------------------------------------
+
+    def command(self, t: float) -> tuple[float, float]:
+        """Left and right rim speeds (m/s) to apply at time ``t``, always within the limits."""
+        traj = self.trajectory
+        if traj is None:
+            return 0.0, 0.0
+        scale = 1.0
+        tau = t - traj.start_time
+        if self._stop is not None:
+            t0, tau0 = self._stop
+            e = max(0.0, t - t0)
+            ts = self.config.stop_time
+            if e >= ts:
+                return 0.0, 0.0
+            scale = 1.0 - e / ts
+            tau = tau0 + e - 0.5 * e * e / ts
+        tau = min(max(tau, 0.0), traj.basis.horizon)
+        ul, ur = wheel_speeds(traj.local(tau, 1), traj.local(tau, 2), self.robot.wheel_separation)
+        ul_s, ur_s = scale * float(ul), scale * float(ur)
+        if (
+            self._stop is not None
+            and self.robot.min_wheel_speed > 0
+            and (min(ul_s, ur_s) < self.robot.min_wheel_speed)
+        ):
+            return 0.0, 0.0  # cannot creep below the minimum: stop the motors
+        return clamp_wheels(ul_s, ur_s, self.robot)
+
+    def stopped(self, t: float) -> bool:
+        """Whether the commands at ``t`` are (0, 0)."""
+        return self.command(t) == (0.0, 0.0)
+
+    # -- the step -----------------------------------------------------------------------------
+
+    def _begin_stop(self, t: float) -> None:
+        if self._stop is None and self.trajectory is not None:
+            self._stop = (t, t - self.trajectory.start_time)
+
+    def _current_set(self, p: FloatArray) -> int:
+        inside = [k for k in range(self.progress, len(self.sets)) if self.sets[k].contains(p, 1e-3)]
+        if inside:
+            # The furthest set in order containing the robot, without skipping a gap.
+            k = inside[0]
+            while k + 1 < len(self.sets) and self.sets[k + 1].contains(p, 1e-3):
+                k += 1
+            return k
+        earlier = [k for k in range(len(self.sets)) if self.sets[k].contains(p, 1e-3)]
+        if earlier:
+            return max(earlier)
+        margins = [s.margin(p) for s in self.sets]
+        return int(np.argmax(margins))
+
+    def _report(
+        self, state: PlannerState, msg: str, res: OCPResult | None, sets: Sequence[int] = ()
+    ) -> StepReport:
+        return StepReport(
+            state=state,
+            message=msg,
+            solve_ms=res.solve_ms if res else 0.0,
+            iterations=res.iterations if res else 0,
+            solver_status=res.status if res else "",
+            waypoint_index=self.waypoint_index,
+            piece_sets=tuple(sets),
+            trajectory=self.trajectory,
+        )
+
+    def step(self, t: float, pose: Sequence[float]) -> StepReport:
+        """One receding-horizon step at time ``t`` (s) from the measured ``pose`` (x, y, theta).
+
+        Raises:
+            PlanInputError: the pose is not three finite numbers.
+        """
+        if len(pose) != 3 or not all(math.isfinite(float(v)) for v in pose):
+            raise PlanInputError(f"pose must be three finite numbers (x, y, theta), got {pose!r}")
+        x, y, th = (float(v) for v in pose)
+        if not self.has_plan:
+            return self._report(PlannerState.NO_PLAN, "no global plan yet", None)
+        goal = self.waypoints[-1]
+        if self.goal_reached or math.hypot(goal[0] - x, goal[1] - y) <= self.config.goal_tolerance:
+            if not self.goal_reached:
+                self.goal_reached = True
+                self._begin_stop(t)
+            return self._report(PlannerState.GOAL_REACHED, "within tolerance of the goal", None)
+
+        p = np.array([x, y])
+        self.progress = self._current_set(p)
+        basis = self.basis
+        traj = self.trajectory
+        cont: InitialState | None = None
+        if traj is not None and self._stop is None and traj.start_time <= t <= traj.end_time:
+            tau = t - traj.start_time
+            d1, d2 = traj.local(tau, 1), traj.local(tau, 2)
+            v = float(np.hypot(d1[0], d1[1]))
+            if v > 0:
+                tx, ty = d1 / v
+                a_t, a_n = float(d2 @ np.array([tx, ty])), float(d2 @ np.array([-ty, tx]))
+                c, s = math.cos(th), math.sin(th)
+                acc = (a_t * c - a_n * s, a_t * s + a_n * c)
+                cont = InitialState(x, y, th, speed=v, accel=acc)
+        route = [p, *self.waypoints[self.waypoint_index :]]
+        if traj is not None and traj.end_time > t:
+            guess = shifted_guess(traj, basis, t)
+            guess += p - guess[0]
+        else:
+            guess = rollout_guess(basis, self.robot, (x, y, th), route)
+        supports = [basis.support(j) for j in range(basis.pieces)]
+        assign = assign_sets(guess, supports, self.sets, self.progress)
+        wp = self.waypoints[self.waypoint_index]
+        target = wp
+        last = assign[-1]
+        if not self.sets[last].contains(wp, 1e-3) and last + 1 < len(self.sets):
+            pulled = _overlap_target(self.sets[last], self.sets[last + 1], wp)
+            if pulled is not None:
+                target = pulled
+        piece_sets = [self.sets[k] for k in assign]
+
+        attempts: list[tuple[InitialState, FloatArray, bool]] = []
+        if cont is not None:
+            attempts.append((cont, guess, True))
+        free = InitialState(x, y, th)
+        attempts.append((free, guess, False))
+        if traj is not None:
+            # A fresh rollout may succeed where the shifted old plan was a bad start.
+            fresh = rollout_guess(basis, self.robot, (x, y, th), route)
+            attempts.append((free, fresh, False))
+        res: OCPResult | None = None
+        total_ms = 0.0
+        for state, g, warm in attempts:
+            res = self.ocp.solve(state, target, piece_sets, g, start_time=t, warm=warm)
+            total_ms += res.solve_ms
+            if res.ok:
+                break
+        assert res is not None
+        res = replace(res, solve_ms=total_ms)
+        if res.ok and res.trajectory is not None:
+            self.trajectory = res.trajectory
+            self._stop = None
+            end = res.trajectory.local(basis.horizon)
+            if (
+                math.hypot(end[0] - wp[0], end[1] - wp[1]) < self.config.advance_threshold
+                and self.waypoint_index < len(self.waypoints) - 1
+            ):
+                self.waypoint_index += 1
+            return self._report(PlannerState.OK, "ok", res, assign)
+        why = f"solve failed ({res.status})"
+        if traj is not None and self._stop is None:
+            reserve = 0.5 * self.config.stop_time + self.config.period
+            if traj.end_time - t >= reserve:
+                return self._report(
+                    PlannerState.FALLBACK, f"{why}: following the last certified trajectory", res
+                )
+        self._begin_stop(t)
+        return self._report(PlannerState.STOPPING, f"{why}: controlled stop", res, assign)

@@ -1,0 +1,87 @@
+"""B-spline structure: control-point count, design matrices, piece support, evaluation."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from hierplan.trajectory import SplineBasis, SplineError, SplineTrajectory
+
+
+@pytest.mark.parametrize(("d", "n_pieces", "s"), [(3, 8, 3), (4, 5, 3), (2, 4, 1), (5, 3, 5)])
+def test_control_point_count_is_the_papers_formula(d: int, n_pieces: int, s: int) -> None:
+    b = SplineBasis(d, n_pieces, s, 4.0)
+    # Paper: n = N (r - s) + s with r the order d + 1.
+    assert b.n_control == n_pieces * ((d + 1) - s) + s
+    assert len(b.knots) == b.n_control + d + 1
+
+
+@given(st.integers(2, 5), st.integers(1, 9), st.data())
+@settings(max_examples=30)
+def test_design_matrices_match_scipy_evaluation(d: int, n_pieces: int, data: st.DataObject) -> None:
+    s = data.draw(st.integers(1, d))
+    b = SplineBasis(d, n_pieces, s, 3.0)
+    rng = np.random.default_rng(n_pieces * 10 + d)
+    cp = rng.normal(size=(b.n_control, 2))
+    tr = SplineTrajectory(b, cp, start_time=5.0)
+    t = np.linspace(0.013, 2.987, 37)  # off the breakpoints, where S^(s) may jump
+    for k in range(min(s, 3) + 1):  # derivatives that exist as splines
+        np.testing.assert_allclose(b.design(t, k) @ cp, tr.local(t, k), atol=1e-9)
+        np.testing.assert_allclose(tr.at(t + 5.0, k), tr.local(t, k), atol=1e-12)
+
+
+def test_each_piece_depends_only_on_its_support() -> None:
+    b = SplineBasis(3, 6, 2, 3.0)
+    for j in range(b.pieces):
+        t = np.linspace(b.breakpoints[j] + 1e-6, b.breakpoints[j + 1] - 1e-6, 9)
+        m = b.design(t)
+        outside = [i for i in range(b.n_control) if i not in b.support(j)]
+        assert np.all(np.abs(m[:, outside]) < 1e-12)
+        assert len(b.support(j)) == b.degree + 1
+        np.testing.assert_allclose(m.sum(axis=1), 1.0)  # partition of unity
+
+
+def test_smoothness_sets_the_continuity() -> None:
+    # s = 2 gives C^1: the second derivative may jump at a breakpoint, the first may not.
+    b = SplineBasis(3, 4, 2, 4.0)
+    cp = np.random.default_rng(1).normal(size=(b.n_control, 2))
+    tr = SplineTrajectory(b, cp)
+    e = 1e-7
+    for tb in b.breakpoints[1:-1]:
+        np.testing.assert_allclose(tr.local(tb - e, 1), tr.local(tb + e, 1), atol=1e-5)
+    jumps = [np.abs(tr.local(tb - e, 2) - tr.local(tb + e, 2)).max() for tb in b.breakpoints[1:-1]]
+    assert max(jumps) > 1e-3
+
+
+def test_fit_reproduces_a_spline() -> None:
+    b = SplineBasis()
+    cp = np.random.default_rng(2).normal(size=(b.n_control, 2))
+    t = np.linspace(0, b.horizon, 50)
+    np.testing.assert_allclose(b.fit(t, b.design(t) @ cp), cp, atol=1e-8)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"degree": 0}, "degree"),
+        ({"pieces": 0}, "pieces"),
+        ({"smoothness": 4}, "smoothness"),
+        ({"horizon": float("nan")}, "horizon"),
+        ({"horizon": -1.0}, "horizon"),
+    ],
+)
+def test_bad_structure_is_refused(kwargs: dict[str, float], match: str) -> None:
+    with pytest.raises(SplineError, match=match):
+        SplineBasis(**kwargs)  # type: ignore[arg-type]
+
+
+def test_bad_control_points_are_refused() -> None:
+    b = SplineBasis()
+    with pytest.raises(SplineError, match="must be"):
+        SplineTrajectory(b, np.zeros((3, 2)))
+    cp = np.zeros((b.n_control, 2))
+    cp[2, 1] = np.nan
+    with pytest.raises(SplineError, match="NaN"):
+        SplineTrajectory(b, cp)
