@@ -115,3 +115,21 @@ def test_up_rejects_bad_arguments(capsys: pytest.CaptureFixture[str]) -> None:
     assert "time scale" in capsys.readouterr().err
     assert main(["up", "paper_known", "--unknown"]) == 2
     assert "no 'unknown' section" in capsys.readouterr().err
+
+
+def test_parse_params() -> None:
+    from hierplan.cli.commands.up import parse_params
+
+    assert parse_params(["rhc_planner.horizon=3.0", "qwerk_emulator.seed=4", "a.b=x"]) == {
+        "rhc_planner": {"horizon": 3.0},
+        "qwerk_emulator": {"seed": 4},
+        "a": {"b": "x"},
+    }
+    for bad in ("horizon=3", "rhc_planner.horizon", ".x=1", "n.=1"):
+        with pytest.raises(GraphError, match=r"expected NODE\.NAME=VALUE"):
+            parse_params([bad])
+
+
+def test_up_rejects_params_of_unknown_nodes(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["up", "-p", "rviz.x=1"]) == 2
+    assert "unknown node(s): rviz" in capsys.readouterr().err

@@ -20,7 +20,7 @@ from typing import Any
 import yaml
 
 from hierplan.cli import EXIT_INVALID, EXIT_NO_ANSWER, EXIT_OK
-from hierplan.cli.commands.up import add_graph_arguments
+from hierplan.cli.commands.up import add_graph_arguments, parse_params
 from hierplan.errors import HierplanError
 from hierplan.runtime.env import workspace_root
 from hierplan.runtime.errors import ExecutableMissingError, GraphError
@@ -91,7 +91,10 @@ def run(args: argparse.Namespace) -> int:
         return EXIT_INVALID
     try:
         world_arg, world = resolve_world(args.world, args.unknown)
-        specs = scenario_graph(GraphConfig(args.world, args.unknown, args.time_scale))
+        cfg = GraphConfig(
+            args.world, args.unknown, args.time_scale, params=parse_params(args.param)
+        )
+        specs = scenario_graph(cfg)
     except GraphError as exc:
         print(f"hierplan demo: {exc}", file=sys.stderr)
         return EXIT_INVALID

@@ -7,6 +7,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
+import yaml
+
 from hierplan.cli import EXIT_INVALID, EXIT_NO_ANSWER, EXIT_OK
 from hierplan.runtime.errors import ExecutableMissingError, GraphError
 from hierplan.runtime.graph import GraphConfig, scenario_graph
@@ -32,6 +34,33 @@ def add_graph_arguments(p: argparse.ArgumentParser) -> None:
         metavar="K",
         help="run simulated time K times faster than the wall clock (default 1: real time)",
     )
+    p.add_argument(
+        "-p",
+        "--param",
+        action="append",
+        default=[],
+        metavar="NODE.NAME=VALUE",
+        help="set a node parameter (YAML value), e.g. rhc_planner.horizon=3.0; repeatable",
+    )
+
+
+def parse_params(items: list[str]) -> dict[str, dict[str, Any]]:
+    """``["node.name=value", ...]`` -> {node: {name: value}}; values parsed as YAML scalars.
+
+    Raises :class:`GraphError` for an item without a node, a name or ``=``.
+    """
+    out: dict[str, dict[str, Any]] = {}
+    for item in items:
+        key, eq, text = item.partition("=")
+        node, dot, name = key.partition(".")
+        if not (eq and dot and node and name):
+            raise GraphError(f"--param {item!r}: expected NODE.NAME=VALUE")
+        try:
+            value = yaml.safe_load(text) if text else ""
+        except yaml.YAMLError as exc:
+            raise GraphError(f"--param {item!r}: bad value: {exc}") from exc
+        out.setdefault(node, {})[name] = value
+    return out
 
 
 def register(sub: Any) -> None:
@@ -59,7 +88,10 @@ def register(sub: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     """Run the graph until Ctrl-C/SIGTERM (exit 0) or a node dies (exit 1)."""
     try:
-        specs = scenario_graph(GraphConfig(args.world, args.unknown, args.time_scale))
+        cfg = GraphConfig(
+            args.world, args.unknown, args.time_scale, params=parse_params(args.param)
+        )
+        specs = scenario_graph(cfg)
     except GraphError as exc:
         print(f"hierplan up: {exc}", file=sys.stderr)
         return EXIT_INVALID
