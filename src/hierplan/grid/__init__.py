@@ -20,7 +20,12 @@ from hierplan.grid.movingai import (
     read_scenarios,
     write_map,
 )
-from hierplan.grid.occupancy import GridFrame, OccupancyGrid, rasterize_obstacles
+from hierplan.grid.occupancy import (
+    GridFrame,
+    OccupancyGrid,
+    grid_from_world,
+    rasterize_obstacles,
+)
 from hierplan.grid.search import (
     ALGORITHMS,
     DStarLite,
@@ -51,6 +56,7 @@ __all__ = [
     "astar",
     "check_scenarios",
     "explore",
+    "grid_from_world",
     "parse_map",
     "parse_scenarios",
     "rasterize_obstacles",

@@ -18,8 +18,9 @@ from numpy.typing import NDArray
 
 from hierplan.geometry import ConvexPolygon
 from hierplan.grid.errors import GridQueryError
+from hierplan.world import World
 
-__all__ = ["GridFrame", "OccupancyGrid", "rasterize_obstacles"]
+__all__ = ["GridFrame", "OccupancyGrid", "grid_from_world", "rasterize_obstacles"]
 
 BoolArray = NDArray[np.bool_]
 
@@ -140,3 +141,23 @@ def rasterize_obstacles(
             (x0 <= r + slack) | (y0 <= r + slack) | (x1 >= w - r - slack) | (y1 >= h - r - slack)
         )
     return OccupancyGrid(blocked)
+
+
+def grid_from_world(
+    world: World, cells: tuple[int, int] | None = None
+) -> tuple[OccupancyGrid, GridFrame]:
+    """Rasterise a world: ``cells`` (default ``world.unknown.grid_cells``, else 50 x 50).
+
+    Obstacles are grown by the robot radius and rasterised conservatively, the band within the
+    radius of the field edge is blocked (see :func:`rasterize_obstacles`).
+
+    Raises:
+        GridQueryError: fewer than 2 cells along an axis.
+    """
+    if cells is None:
+        cells = world.unknown.grid_cells if world.unknown is not None else (50, 50)
+    nx, ny = int(cells[0]), int(cells[1])
+    if nx < 2 or ny < 2:
+        raise GridQueryError(f"a world grid needs at least 2 x 2 cells, got {nx} x {ny}")
+    frame = GridFrame(field_size=world.field_size, cells=(nx, ny))
+    return rasterize_obstacles(frame, world.obstacles, world.robot.radius), frame

@@ -1,0 +1,97 @@
+"""``hierplan grid`` and ``hierplan explore``: outputs, JSON and exit codes."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from hierplan.cli import main
+
+MAP = "type octile\nheight 4\nwidth 6\nmap\n......\n.@@@@.\n......\n......\n"
+
+
+def test_grid_runs_scenarios(movingai: Path, tmp_path: Path) -> None:
+    out = tmp_path / "g.json"
+    m, s = movingai / "arena.map", movingai / "arena.map.scen"
+    code = main(["grid", str(m), str(s), "--algorithm", "dstar-lite", "--every", "10",
+                 "--limit", "7", "--json", str(out)])  # fmt: skip
+    assert code == 0
+    data = json.loads(out.read_text())
+    assert data["algorithm"] == "dstar-lite"
+    assert [r["index"] for r in data["results"]] == [0, 10, 20, 30, 40, 50, 60]
+    for r in data["results"]:
+        assert set(r) >= {"index", "bucket", "start", "goal", "length", "optimal", "expansions",
+                          "time_ms"}  # fmt: skip
+        assert r["length"] == pytest.approx(r["optimal"], rel=1e-5)
+    assert data["summary"]["matched"] == 7
+
+
+def test_grid_wrong_optimum_exits_1(tmp_path: Path) -> None:
+    (tmp_path / "m.map").write_text(MAP)
+    (tmp_path / "m.scen").write_text("version 1\n0\tm.map\t6\t4\t0\t0\t5\t0\t4\n")
+    assert main(["grid", str(tmp_path / "m.map"), str(tmp_path / "m.scen")]) == 1
+
+
+def test_grid_no_path_is_null(tmp_path: Path) -> None:
+    walled = "type octile\nheight 3\nwidth 3\nmap\n.@.\n.@.\n.@.\n"
+    (tmp_path / "w.map").write_text(walled)
+    (tmp_path / "w.scen").write_text("version 1\n0\tw.map\t3\t3\t0\t0\t2\t0\t0\n")
+    out = tmp_path / "w.json"
+    assert (
+        main(["grid", str(tmp_path / "w.map"), str(tmp_path / "w.scen"), "--json", str(out)]) == 1
+    )
+    assert json.loads(out.read_text())["results"][0]["length"] is None
+
+
+def test_grid_malformed_files_exit_2(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    (tmp_path / "bad.map").write_text(MAP.replace(".@@@@.", ".@@x@."))
+    (tmp_path / "ok.scen").write_text("version 1\n")
+    assert main(["grid", str(tmp_path / "bad.map"), str(tmp_path / "ok.scen")]) == 2
+    assert "line 6: unknown map character 'x'" in capsys.readouterr().err
+    (tmp_path / "ok.map").write_text(MAP)
+    (tmp_path / "bad.scen").write_text("version 1\n0\tm\t6\t4\t0\t0\n")
+    assert main(["grid", str(tmp_path / "ok.map"), str(tmp_path / "bad.scen")]) == 2
+    assert "line 2: expected 9 tab-separated fields" in capsys.readouterr().err
+
+
+def test_explore_world_json_and_figure(tmp_path: Path) -> None:
+    out, fig = tmp_path / "e.json", tmp_path / "e.png"
+    code = main(["explore", "paper_unknown", "--json", str(out), "--figure", str(fig)])
+    assert code == 0
+    data = json.loads(out.read_text())
+    assert data["status"] == "reached"
+    assert data["units"] == "m"
+    assert data["sensor_horizon"] == 10  # from world.unknown
+    assert data["path"][0] == pytest.approx([0.225, 0.225])  # centre of the start cell
+    assert data["replans"] > 0
+    assert data["expansions"] > 0
+    assert data["time_ms"] > 0
+    assert fig.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_explore_map_cells_and_exit_codes(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    (tmp_path / "m.map").write_text(MAP)
+    out = tmp_path / "m.json"
+    args = ["explore", str(tmp_path / "m.map"), "--start", "0", "0", "--goal", "3", "3"]
+    assert main([*args, "--connectivity", "4", "--json", str(out)]) == 0
+    data = json.loads(out.read_text())
+    assert data["units"] == "cells"
+    assert data["path"][0] == [0, 0]
+    assert data["path"][-1] == [3, 3]
+    assert main(["explore", str(tmp_path / "m.map"), "--start", "0", "0"]) == 2
+    assert "--goal X Y is required" in capsys.readouterr().err
+    assert main(["explore", str(tmp_path / "m.map"), "--start", "1", "1", "--goal", "3", "3"]) == 2
+    assert "start cell (1, 1) is blocked" in capsys.readouterr().err
+    boxed = "type octile\nheight 3\nwidth 5\nmap\n..@..\n..@..\n..@..\n"
+    (tmp_path / "b.map").write_text(boxed)
+    assert main(["explore", str(tmp_path / "b.map"), "--start", "0", "0", "--goal", "4", "0"]) == 1
+    assert "unreachable" in capsys.readouterr().out
+
+
+def test_explore_bad_world_exits_2(tmp_path: Path) -> None:
+    (tmp_path / "w.yaml").write_text("field: [1, 1]\nstart: [0.5, 0.5]\n")
+    assert main(["explore", str(tmp_path / "w.yaml")]) == 2
