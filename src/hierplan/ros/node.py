@@ -33,7 +33,11 @@ class StatusPublisher:
             return
         self._last = (code, message)
         log = self._node.get_logger()
-        (log.info if code == self._type.OK else log.warning)(f"status {code}: {message}")
+        # Two call sites: rclpy's logger refuses one call site logging at two severities.
+        if code == self._type.OK:
+            log.info(f"status {code}: {message}")
+        else:
+            log.warning(f"status {code}: {message}")
         self.republish()
 
     def republish(self) -> None:
