@@ -1,0 +1,262 @@
+"""The configuration space of a disc robot among convex polygonal obstacles (paper Sec. III.A.1).
+
+The robot is a disc of radius ``r`` (m), so its C-space obstacle for any heading is the
+Minkowski sum ``O + D(r)`` of the obstacle with the disc. That sum has circular arcs; we replace
+the disc by the regular ``n``-gon *circumscribed* about it (its edges are tangent to the circle,
+its vertices at ``r / cos(pi / n)``), so ``O + D(r)`` is always contained in the polygon
+``O + D_n`` we use: the approximation errs only on the safe side, by at most
+``r (1 / cos(pi / n) - 1)``. ``n`` is the smallest value meeting the requested tolerance.
+
+The Minkowski sum of two convex polygons is computed exactly by merging their edge sequences by
+angle, vectorised over all obstacles at once with numpy.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import shapely
+from numpy.typing import ArrayLike, NDArray
+
+from hierplan.geometry import ConvexPolygon
+from hierplan.planning.errors import CSpaceError
+
+__all__ = [
+    "DEFAULT_TOLERANCE",
+    "CSpace",
+    "build_cspace",
+    "circumscribed_polygon",
+    "grow_obstacles",
+    "segments_for_tolerance",
+]
+
+FloatArray = NDArray[np.float64]
+
+#: Default bound (m) on how far the polygonal grown obstacle may extend beyond the exact one.
+DEFAULT_TOLERANCE = 0.005
+
+#: Relative safety factor on the circumscribed radius against round-off (keeps "outer" true).
+_SAFETY = 1.0 + 1e-9
+
+#: The overlays (union, difference) snap-round to this grid (m), so that near-coincident
+#: vertices (two obstacles sharing a corner) become one instead of leaving slivers that would
+#: break the triangulation.
+GRID = 1e-9
+
+#: Absolute margin (m) added to the circumscribed radius: covers the snapping above, so the
+#: snapped grown obstacles still contain the exact ones.
+_MARGIN = 1e-8
+
+
+def segments_for_tolerance(radius: float, tolerance: float) -> int:
+    """Smallest ``n >= 6`` with ``radius * (1 / cos(pi / n) - 1) <= tolerance``.
+
+    Raises:
+        CSpaceError: ``radius`` is negative or not finite, or ``tolerance`` is not positive.
+    """
+    if not (math.isfinite(radius) and radius >= 0):
+        raise CSpaceError(f"robot radius must be finite and >= 0, got {radius}")
+    if not (math.isfinite(tolerance) and tolerance > 0):
+        raise CSpaceError(f"approximation tolerance must be finite and > 0 m, got {tolerance}")
+    n = 6
+    while radius * (1.0 / math.cos(math.pi / n) - 1.0) > tolerance and n < 1024:
+        n += 2
+    return n
+
+
+def circumscribed_polygon(radius: float, segments: int) -> FloatArray:
+    """Vertices (ccw, m) of the regular ``segments``-gon whose edges are tangent to the circle.
+
+    The polygon contains the closed disc of ``radius`` about the origin.
+    """
+    k = np.arange(segments, dtype=np.float64)
+    # Vertices between the tangent directions; the edge midpoints touch the circle.
+    ang = (k + 0.5) * (2.0 * np.pi / segments)
+    rv = radius / math.cos(math.pi / segments) * _SAFETY + _MARGIN
+    return np.column_stack([rv * np.cos(ang), rv * np.sin(ang)])
+
+
+def _edge_sort_key(e: FloatArray) -> FloatArray:
+    """Angle of edge vectors in [0, 2 pi), zero-length edges sorted last (they add nothing)."""
+    a = np.mod(np.arctan2(e[..., 1], e[..., 0]), 2.0 * np.pi)
+    zero = np.hypot(e[..., 0], e[..., 1]) == 0.0
+    return np.where(zero, 10.0, a)
+
+
+def _lowest(v: FloatArray, valid: NDArray[np.bool_]) -> NDArray[np.intp]:
+    """Index per row of the lowest vertex (ties: leftmost) among the valid ones."""
+    # The edge of smallest angle in [0, 2 pi) leaves the lowest-leftmost vertex of a ccw loop.
+    y = np.where(valid, v[..., 1], np.inf)
+    x = np.where(valid, v[..., 0], np.inf)
+    ymin = y.min(axis=1, keepdims=True)
+    x = np.where(y <= ymin, x, np.inf)
+    return np.asarray(np.argmin(x, axis=1))
+
+
+def grow_obstacles(
+    obstacles: Sequence[ConvexPolygon], radius: float, segments: int
+) -> list[FloatArray]:
+    """Exact Minkowski sums ``O_i + D_n`` (ccw vertex arrays, m) of each obstacle with the
+    circumscribed ``segments``-gon of ``radius``: outer approximations of the grown obstacles.
+    """
+    if not obstacles:
+        return []
+    if radius == 0.0:
+        return [p.vertices.copy() for p in obstacles]
+    disc = circumscribed_polygon(radius, segments)
+    m = max(p.vertices.shape[0] for p in obstacles)
+    count = len(obstacles)
+    # Pad every obstacle to m vertices by repeating its last vertex (zero-length edges).
+    V = np.empty((count, m, 2))
+    valid = np.zeros((count, m), dtype=bool)
+    for i, p in enumerate(obstacles):
+        k = p.vertices.shape[0]
+        V[i, :k] = p.vertices
+        V[i, k:] = p.vertices[-1]
+        valid[i, :k] = True
+    # Edges of the padded loop: the closing edge is from the last real vertex to vertex 0.
+    E = np.roll(V, -1, axis=1) - V
+    last = valid.sum(axis=1) - 1
+    rows = np.arange(count)
+    E[rows, last] = V[rows, 0] - V[rows, last]
+    E[~valid] = 0.0
+    ED = np.roll(disc, -1, axis=0) - disc
+    allE = np.concatenate([E, np.broadcast_to(ED, (count, *ED.shape))], axis=1)
+    order = np.argsort(_edge_sort_key(allE), axis=1, kind="stable")
+    allE = np.take_along_axis(allE, order[..., None], axis=1)
+    p0 = V[rows, _lowest(V, valid)] + disc[_lowest(disc[None], np.ones((1, segments), bool))[0]]
+    pts = p0[:, None, :] + np.concatenate([np.zeros((count, 1, 2)), np.cumsum(allE, axis=1)], 1)
+    out: list[FloatArray] = []
+    n_real = valid.sum(axis=1) + segments
+    for i in range(count):
+        # The cumulative sum closes the loop; drop the repeated end point.
+        out.append(pts[i, : n_real[i]])
+    return out
+
+
+@dataclass(frozen=True)
+class CSpace:
+    """The configuration space of a disc robot (all lengths m, frame ``map``).
+
+    Attributes:
+        field_size: field width and height; the field is ``[0, w] x [0, h]``.
+        radius: robot radius.
+        segments: sides of the circumscribed polygon replacing the disc.
+        excess: the most the grown obstacles extend beyond the exact Minkowski sums.
+        grown: per obstacle (input order), the ccw vertices of its grown outer approximation.
+        obstacles_union: the union of the grown obstacles (shapely geometry, may be empty).
+        shrunk_field: the field shrunk by ``radius`` (where the robot centre may be).
+        free: ``shrunk_field`` minus ``obstacles_union``: a shapely Polygon or MultiPolygon
+            (possibly empty).
+    """
+
+    field_size: tuple[float, float]
+    radius: float
+    segments: int
+    excess: float
+    grown: tuple[FloatArray, ...]
+    obstacles_union: shapely.Geometry
+    shrunk_field: shapely.Polygon
+    free: shapely.Geometry
+
+    def clearance(self, point: ArrayLike) -> float:
+        """Signed distance (m) from ``point`` to the boundary of the free region, > 0 inside."""
+        p = shapely.Point(np.asarray(point, dtype=np.float64))
+        d = float(shapely.distance(p, shapely.boundary(self.free)))
+        return d if bool(shapely.intersects(self.free, p)) else -d
+
+    def blocking(self, point: ArrayLike) -> list[tuple[int, float]]:
+        """(obstacle index, penetration depth m) of every grown obstacle containing ``point``.
+
+        The depth is the distance from ``point`` to the grown polygon's boundary.
+        """
+        p = np.asarray(point, dtype=np.float64)
+        out: list[tuple[int, float]] = []
+        for i, g in enumerate(self.grown):
+            poly = ConvexPolygon.from_vertices(g) if g.shape[0] >= 3 else None
+            if poly is not None and poly.contains(p, tol=0.0):
+                out.append((i, poly.margin(p)))
+        return out
+
+
+def build_cspace(
+    field_size: tuple[float, float],
+    obstacles: Sequence[ConvexPolygon],
+    radius: float,
+    tolerance: float = DEFAULT_TOLERANCE,
+) -> CSpace:
+    """Grow every obstacle by the robot disc (outer polygonal approximation), merge the grown
+    obstacles, shrink the field by ``radius`` and return the free region.
+
+    Args:
+        field_size: (width, height) of the field ``[0, w] x [0, h]``, m.
+        obstacles: convex obstacles, m.
+        radius: robot radius, m (>= 0).
+        tolerance: the most (m) the polygonal grown obstacle may exceed the exact one.
+
+    Raises:
+        CSpaceError: a non-finite or non-positive field size, a bad radius or tolerance.
+    """
+    w, h = (float(field_size[0]), float(field_size[1]))
+    if not (math.isfinite(w) and math.isfinite(h) and w > 0 and h > 0):
+        raise CSpaceError(f"field size must be finite and positive, got {field_size}")
+    segments = segments_for_tolerance(radius, tolerance)
+    grown = grow_obstacles(obstacles, radius, segments)
+    shrunk = shapely.box(radius, radius, w - radius, h - radius) if 2 * radius < min(w, h) else None
+    if shrunk is None or shrunk.is_empty:
+        empty = shapely.Polygon()
+        return CSpace((w, h), radius, segments, 0.0, tuple(grown), empty, shapely.Polygon(), empty)
+    if grown:
+        polys = shapely.polygons(grown) if len({g.shape[0] for g in grown}) == 1 else None
+        if polys is None:
+            polys = np.array([shapely.Polygon(g) for g in grown], dtype=object)
+        union = _fast_union(np.asarray(polys))
+        free = shapely.difference(shrunk, union, grid_size=GRID)
+    else:
+        union = shapely.Polygon()
+        free = shrunk
+    excess = radius * (1.0 / math.cos(math.pi / segments) * _SAFETY - 1.0) + _MARGIN
+    return CSpace((w, h), radius, segments, excess, tuple(grown), union, shrunk, free)
+
+
+def _fast_union(polys: NDArray[np.object_]) -> shapely.Geometry:
+    """Union of many convex polygons, merging only the clusters that actually overlap.
+
+    A full cascaded union of a thousand polygons costs far more than unioning the few that
+    touch; isolated ones pass through unchanged.
+    """
+    n = len(polys)
+    if n == 1:
+        return polys[0]
+    tree = shapely.STRtree(polys)
+    pairs = tree.query(polys, predicate="intersects")
+    a, b = pairs[0], pairs[1]
+    keep = a < b
+    a, b = a[keep], b[keep]
+    if a.size == 0:
+        return shapely.MultiPolygon(list(polys))
+    # Connected components of the overlap graph (union-find on the pairs).
+    parent = np.arange(n)
+
+    def find(i: int) -> int:
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]
+            i = int(parent[i])
+        return i
+
+    for i, j in zip(a.tolist(), b.tolist(), strict=True):
+        ri, rj = find(i), find(j)
+        if ri != rj:
+            parent[max(ri, rj)] = min(ri, rj)
+    roots = np.array([find(i) for i in range(n)])
+    parts: list[shapely.Geometry] = []
+    for r in np.unique(roots):
+        members = polys[roots == r]
+        if len(members) > 1:
+            parts.extend(shapely.get_parts(shapely.union_all(members, grid_size=GRID)))
+        else:
+            parts.extend(members)
+    return shapely.MultiPolygon(parts)

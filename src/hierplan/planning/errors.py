@@ -1,0 +1,37 @@
+"""Errors of :mod:`hierplan.planning`.
+
+:func:`hierplan.planning.plan_known` never raises these for problems of the world's content
+(it returns a status instead); the lower-level functions raise them.
+"""
+
+from __future__ import annotations
+
+from hierplan.errors import HierplanError
+
+__all__ = [
+    "CSpaceError",
+    "PathOutsideFreeSpaceError",
+    "PlannerNotFoundError",
+    "PlanningError",
+    "TriangulationError",
+]
+
+
+class PlanningError(HierplanError):
+    """The global planner cannot work with its input."""
+
+
+class CSpaceError(PlanningError):
+    """The configuration space cannot be built (bad radius, field or tolerance)."""
+
+
+class TriangulationError(PlanningError):
+    """The free region cannot be triangulated (empty, or not a polygonal geometry)."""
+
+
+class PathOutsideFreeSpaceError(PlanningError):
+    """A given path, start or goal leaves the free region it should follow."""
+
+
+class PlannerNotFoundError(PlanningError):
+    """No global planner is registered under the requested name."""

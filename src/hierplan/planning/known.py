@@ -1,0 +1,216 @@
+"""The known-map global planner: C-space, triangulation, channel search, feasible sets.
+
+:func:`plan_known` runs the four stages of the paper's high-level layer for a fully known map
+(Sec. III.A.1, III.B.1) and returns a :class:`GlobalPlan`, whose ``status`` says whether it
+succeeded; it does not raise for problems of the world's content (start or goal in collision,
+no path), only for programming errors such as an unknown method name.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import shapely
+from numpy.typing import NDArray
+
+from hierplan.geometry import ConvexPolygon
+from hierplan.planning.cspace import DEFAULT_TOLERANCE, CSpace, build_cspace
+from hierplan.planning.errors import PlanningError
+from hierplan.planning.feasible import feasible_sets_for_channel
+from hierplan.planning.search import SearchResult, search_centroid, search_funnel
+from hierplan.planning.triangulation import Triangulation, triangulate
+from hierplan.world import World
+
+__all__ = [
+    "METHODS",
+    "STATUS_INVALID_WORLD",
+    "STATUS_OK",
+    "STATUS_UNREACHABLE",
+    "GlobalPlan",
+    "plan_known",
+]
+
+STATUS_OK = "ok"
+STATUS_UNREACHABLE = "unreachable"
+STATUS_INVALID_WORLD = "invalid_world"
+
+#: Channel search methods: the paper's centroid A*, and triangulation A* plus the funnel.
+METHODS = ("funnel", "centroid")
+
+_STAGES = ("cspace", "triangulation", "search", "feasible_sets", "total")
+
+
+@dataclass
+class GlobalPlan:
+    """The result of a global plan (lengths m, frame ``map``, times ms).
+
+    Attributes:
+        status: ``"ok"``, ``"unreachable"`` or ``"invalid_world"``.
+        message: empty when ok, else what went wrong (naming the obstacle and the depth).
+        method: ``"funnel"`` or ``"centroid"``.
+        waypoints: (n, 2) from start to goal (empty unless ok).
+        feasible_sets: convex sets from the start's to the goal's; consecutive ones overlap with
+            positive area.
+        path_length: length of the waypoint polyline (0 unless ok).
+        timing_ms: per stage: cspace, triangulation, search, feasible_sets, total.
+        channel: triangle indices (into ``triangulation``) from start to goal.
+        cspace: the configuration space (grown obstacles, free region), when built.
+        triangulation: the free-space triangulation, when built.
+        expanded: search states expanded.
+    """
+
+    status: str
+    message: str
+    method: str
+    waypoints: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 2)))
+    feasible_sets: list[ConvexPolygon] = field(default_factory=list)
+    path_length: float = 0.0
+    timing_ms: dict[str, float] = field(default_factory=lambda: dict.fromkeys(_STAGES, 0.0))
+    channel: list[int] = field(default_factory=list)
+    cspace: CSpace | None = None
+    triangulation: Triangulation | None = None
+    expanded: int = 0
+
+    @property
+    def ok(self) -> bool:
+        """Whether the plan succeeded."""
+        return self.status == STATUS_OK
+
+    def to_dict(self) -> dict[str, Any]:
+        """The plan in the command line's JSON shape (plain lists and floats)."""
+        return {
+            "status": self.status,
+            "message": self.message,
+            "method": self.method,
+            "waypoints": [[float(x), float(y)] for x, y in self.waypoints],
+            "feasible_sets": [
+                [[float(x), float(y)] for x, y in s.vertices] for s in self.feasible_sets
+            ],
+            "path_length": float(self.path_length),
+            "timing_ms": {k: float(self.timing_ms.get(k, 0.0)) for k in _STAGES},
+        }
+
+    def to_json(self, indent: int | None = None) -> str:
+        """:meth:`to_dict` as a JSON string."""
+        return json.dumps(self.to_dict(), indent=indent)
+
+
+def _describe_blockers(cs: CSpace, label: str, p: tuple[float, float], ids: tuple[int, ...]) -> str:
+    hits = cs.blocking(p)
+    if hits:
+        parts = [
+            f"{hit_depth:.4f} m inside the grown obstacle {ids[i] if i < len(ids) else i}"
+            for i, hit_depth in hits
+        ]
+        return (
+            f"{label} ({p[0]:.3f}, {p[1]:.3f}) is {', '.join(parts)} (obstacle grown by the "
+            f"robot radius {cs.radius:.3f} m with an outer polygonal approximation adding at "
+            f"most {cs.excess:.4f} m)"
+        )
+    return (
+        f"{label} ({p[0]:.3f}, {p[1]:.3f}) is {-cs.clearance(p):.4f} m outside the free region "
+        f"(field shrunk by the robot radius {cs.radius:.3f} m)"
+    )
+
+
+def plan_known(
+    world: World,
+    method: str = "funnel",
+    tolerance: float = DEFAULT_TOLERANCE,
+    grow_sets: bool = True,
+) -> GlobalPlan:
+    """Plan from ``world.start`` to ``world.goal`` among ``world.obstacles``.
+
+    Args:
+        world: a validated world.
+        method: ``"funnel"`` (default) or ``"centroid"`` (the paper's).
+        tolerance: the most (m) the polygonal grown obstacles may exceed the exact ones.
+        grow_sets: grow the feasible sets with neighbouring free triangles.
+
+    Returns:
+        A :class:`GlobalPlan`; ``status`` is ``"invalid_world"`` when the start or goal is in
+        collision (the message names which, with which obstacle and by how much) or the C-space
+        cannot be built, ``"unreachable"`` when no path exists.
+
+    Raises:
+        PlanningError: ``method`` is not one of :data:`METHODS`.
+    """
+    if method not in METHODS:
+        raise PlanningError(f"unknown planning method {method!r} (have: {', '.join(METHODS)})")
+    timing = dict.fromkeys(_STAGES, 0.0)
+    t0 = time.perf_counter()
+
+    def done(status: str, message: str, **kw: Any) -> GlobalPlan:
+        timing["total"] = 1e3 * (time.perf_counter() - t0)
+        return GlobalPlan(status, message, method, timing_ms=timing, **kw)
+
+    start = (float(world.start[0]), float(world.start[1]))
+    goal = (float(world.goal[0]), float(world.goal[1]))
+    if not all(math.isfinite(v) for v in (*start, *goal)):
+        return done(STATUS_INVALID_WORLD, "start or goal has a NaN or infinite coordinate")
+    if len(world.obstacle_ids) != len(world.obstacles):
+        # A World built in code may leave the ids out: number the obstacles 0..n-1.
+        world = dataclasses.replace(world, obstacle_ids=tuple(range(len(world.obstacles))))
+    problems = world.collisions()
+    if problems:
+        return done(STATUS_INVALID_WORLD, "; ".join(problems))
+    try:
+        cs = build_cspace(world.field_size, world.obstacles, world.robot.radius, tolerance)
+    except PlanningError as exc:
+        return done(STATUS_INVALID_WORLD, str(exc))
+    t1 = time.perf_counter()
+    timing["cspace"] = 1e3 * (t1 - t0)
+    ids = world.obstacle_ids
+    # The exact disc test above passed, but the polygonal approximation is a little larger.
+    for label, p in (("start", start), ("goal", goal)):
+        if not bool(shapely.intersects_xy(cs.free, *p)):
+            return done(STATUS_INVALID_WORLD, _describe_blockers(cs, label, p, ids), cspace=cs)
+    try:
+        tri = triangulate(cs.free)
+    except PlanningError as exc:
+        return done(STATUS_INVALID_WORLD, f"triangulation failed: {exc}", cspace=cs)
+    t2 = time.perf_counter()
+    timing["triangulation"] = 1e3 * (t2 - t1)
+    ts, tg = tri.locate(start), tri.locate(goal)
+    if ts < 0 or tg < 0:
+        label, p = ("start", start) if ts < 0 else ("goal", goal)
+        return done(
+            STATUS_INVALID_WORLD,
+            _describe_blockers(cs, label, p, ids),
+            cspace=cs,
+            triangulation=tri,
+        )
+    search = search_funnel if method == "funnel" else search_centroid
+    res: SearchResult | None = search(tri, start, goal, ts, tg)
+    t3 = time.perf_counter()
+    timing["search"] = 1e3 * (t3 - t2)
+    if res is None:
+        return done(
+            STATUS_UNREACHABLE,
+            f"no path from the start ({start[0]:.3f}, {start[1]:.3f}) to the goal "
+            f"({goal[0]:.3f}, {goal[1]:.3f}): they lie in disconnected parts of the free space",
+            cspace=cs,
+            triangulation=tri,
+        )
+    try:
+        sets = feasible_sets_for_channel(tri, res.channel, grow=grow_sets)
+    except PlanningError as exc:
+        return done(STATUS_INVALID_WORLD, f"feasible sets failed: {exc}", cspace=cs)
+    timing["feasible_sets"] = 1e3 * (time.perf_counter() - t3)
+    return done(
+        STATUS_OK,
+        "",
+        waypoints=res.waypoints,
+        feasible_sets=sets,
+        path_length=res.length,
+        channel=res.channel,
+        cspace=cs,
+        triangulation=tri,
+        expanded=res.expanded,
+    )
