@@ -1,0 +1,76 @@
+"""The process manager and ``hierplan up`` with the real node executables over DDS and Ice."""
+
+from __future__ import annotations
+
+import io
+import json
+import time
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from hierplan.runtime.graph import free_port
+from hierplan.runtime.procman import ProcessManager, ros_node_spec
+from test.harness import Probe
+
+pytestmark = pytest.mark.ros
+
+
+def commands(log: Path) -> list[dict[str, Any]]:
+    return [json.loads(line) for line in log.read_text().splitlines() if line.strip()]
+
+
+def test_stop_ends_with_motors_off(probe: Probe, tmp_path: Path) -> None:
+    """Stopping while wheel commands still flow: the bridge's MotorOff is the emulator's last
+    command, sent before the emulator is stopped; both exit cleanly."""
+    from geometry_msgs.msg import PoseStamped
+
+    from hierplan.ros.qos import COMMAND, POSE
+    from hierplan_msgs.msg import WheelSpeeds
+
+    port = free_port()
+    cmd_log = tmp_path / "commands.jsonl"
+    specs = [
+        ros_node_spec(
+            "qwerk_emulator",
+            "hierplan_terk_bridge",
+            "qwerk_emulator",
+            {"port": port, "command_log": str(cmd_log), "world_file": "paper_known"},
+            stop_group=2,
+        ),
+        ros_node_spec(
+            "terk_bridge", "hierplan_terk_bridge", "terk_bridge", {"port": port}, stop_group=1
+        ),
+    ]
+    out = io.StringIO()
+    pm = ProcessManager(log_dir=tmp_path / "logs", sink=out, grace=10.0)
+    try:
+        pm.start_all(specs)
+        poses = probe.subscribe("ground_truth_pose", PoseStamped, POSE)
+        pub = probe.node.create_publisher(WheelSpeeds, "wheel_speeds", COMMAND)
+        probe.wait_for_publisher("/ground_truth_pose", timeout=30.0)
+        probe.spin_until(lambda: len(poses) > 0, 20.0, "a ground truth pose")
+        x0 = poses[-1].pose.position.x
+
+        def drive() -> bool:
+            pub.publish(WheelSpeeds(left=0.1, right=0.1))
+            return poses[-1].pose.position.x > x0 + 0.02
+
+        probe.spin_until(drive, 30.0, "the robot to move 2 cm")
+        assert pm.wait(timeout=0.01) is None  # nobody died
+        t_stop = time.time()
+        codes = pm.stop()  # commands are still flowing into the bridge at this point
+    finally:
+        pm.stop()
+    assert codes == {"qwerk_emulator": 0, "terk_bridge": 0}, out.getvalue()
+    log = commands(cmd_log)
+    assert any(not c.get("off", True) for c in log), "no driving command reached the emulator"
+    assert log[-1]["off"] is True, log[-3:]
+    assert log[-1]["t"] >= t_stop - 1.0
+    text = out.getvalue()
+    assert "motors off" in text
+    assert any(line.startswith("[terk_bridge]") for line in text.splitlines())
+    assert any(line.startswith("[qwerk_emulator]") for line in text.splitlines())
+    assert (tmp_path / "logs" / "terk_bridge.log").read_text()
+    assert [e.name for e in pm.exits if not e.expected] == []
