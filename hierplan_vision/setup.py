@@ -7,7 +7,10 @@ from setuptools import find_packages, setup
 PACKAGE = "hierplan_vision"
 
 # Executables, as `ros2 run hierplan_vision <name>`: name -> module:function.
-NODES: dict[str, str] = {}
+NODES: dict[str, str] = {
+    "sim_camera": "hierplan_vision.sim_camera:main",
+    "localiser": "hierplan_vision.localiser:main",
+}
 
 setup(
     name=PACKAGE,

@@ -10,6 +10,7 @@ from hierplan.vision.calibration import (
     save_calibration,
 )
 from hierplan.vision.errors import CalibrationError, ImageError, VisionError
+from hierplan.vision.image import ENCODINGS, image_from_buffer, image_to_buffer
 from hierplan.vision.localiser import Localisation, Localiser, check_image, read_image
 from hierplan.vision.obstacles import (
     ObstacleDetector,
@@ -22,6 +23,7 @@ from hierplan.vision.robot import RobotDetector, RobotPose
 from hierplan.vision.scene import MarkerSpec, SceneStyle
 
 __all__ = [
+    "ENCODINGS",
     "Calibration",
     "CalibrationError",
     "ImageError",
@@ -39,6 +41,8 @@ __all__ = [
     "VisionError",
     "check_image",
     "default_calibration",
+    "image_from_buffer",
+    "image_to_buffer",
     "load_calibration",
     "parse_calibration",
     "polygons_differ",

@@ -1,0 +1,298 @@
+"""Node ``localiser``: robot pose and obstacles from an overhead camera (paper Sec. IV.B).
+
+Input: ``sensor_msgs/Image`` on ``image_raw`` (QoS SENSOR) from any camera driver, or, with
+``video_file`` (a path) or ``device`` (a V4L2 index >= 0), frames read by ``cv2.VideoCapture``
+in the node itself (stamped with the node clock when read). Calibration: ``calibration_file``,
+or with ``world_file`` the simulated camera's default calibration of that world (``width``,
+``height``, ``perspective`` must match the ``sim_camera``'s).
+
+Output: ``robot_pose`` (PoseStamped, frame map, stamp = the image's, QoS POSE) for every frame
+in which the robot is found; ``obstacles`` (hierplan_msgs/ObstacleArray, LATCHED, ids stable
+across frames) whenever the obstacle set changes by more than ``obstacle_tolerance`` and every
+``obstacle_period`` seconds; ``planner_status``: OK, NO_POSE (robot not in view, why),
+INVALID_INPUT (bad encoding, wrong size, unreadable frame, bad calibration) or STALE_INPUT (no
+frame for ``stale_timeout`` s). No pose is published for a frame without a valid robot.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from typing import Any
+
+import cv2
+import numpy as np
+from geometry_msgs.msg import PoseStamped
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    SetParametersResult,
+)
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import Image
+
+from hierplan.errors import HierplanError
+from hierplan.ros.convert import polygon_to_msg, pose_stamped
+from hierplan.ros.node import StatusPublisher, run_node
+from hierplan.ros.qos import LATCHED, POSE, SENSOR
+from hierplan.vision import (
+    Calibration,
+    ImageError,
+    Localiser,
+    MarkerSpec,
+    ObstacleTracker,
+    TrackedObstacle,
+    check_image,
+    default_calibration,
+    image_from_buffer,
+    load_calibration,
+    polygons_differ,
+)
+from hierplan.world import load_world
+from hierplan_msgs.msg import ObstacleArray, PlannerStatus
+
+__all__ = ["LocaliserNode", "main"]
+
+_TUNABLE = ("stale_timeout", "obstacle_tolerance", "obstacle_period", "obstacle_every")
+
+
+class LocaliserNode(Node):
+    """The localiser node (see the module docstring)."""
+
+    def __init__(self) -> None:
+        super().__init__("localiser")
+
+        def ro(text: str, **kw: Any) -> ParameterDescriptor:
+            return ParameterDescriptor(description=f"{text} (read at start)", read_only=True, **kw)
+
+        def rw(text: str, **kw: Any) -> ParameterDescriptor:
+            return ParameterDescriptor(description=text, **kw)
+
+        def frange(lo: float, hi: float) -> dict[str, Any]:
+            return {"floating_point_range": [FloatingPointRange(from_value=lo, to_value=hi)]}
+
+        def irange(lo: int, hi: int) -> dict[str, Any]:
+            return {"integer_range": [IntegerRange(from_value=lo, to_value=hi, step=1)]}
+
+        self.declare_parameter("calibration_file", "", ro("calibration YAML"))
+        self.declare_parameter(
+            "world_file", "", ro("world (path or bundled name) for the simulated calibration")
+        )
+        self.declare_parameter(
+            "width", 320, ro("simulated calibration: width, px", **irange(16, 4096))
+        )
+        self.declare_parameter(
+            "height", 240, ro("simulated calibration: height, px", **irange(16, 4096))
+        )
+        self.declare_parameter(
+            "perspective", 0.0, ro("simulated calibration: tilt", **frange(0.0, 0.6))
+        )
+        self.declare_parameter("device", -1, ro("V4L2 device index to open; -1: subscribe"))
+        self.declare_parameter("video_file", "", ro("video file to read; empty: subscribe"))
+        self.declare_parameter(
+            "marker_diameter", 0.06, ro("marker disc diameter, m", **frange(0.005, 0.5))
+        )
+        self.declare_parameter(
+            "marker_spacing", 0.08, ro("marker centre distance, m", **frange(0.005, 0.5))
+        )
+        self.declare_parameter("front_color", [0, 200, 0], ro("front marker colour B, G, R"))
+        self.declare_parameter("rear_color", [200, 0, 0], ro("rear marker colour B, G, R"))
+        self.declare_parameter(
+            "stale_timeout", 1.0, rw("no frame for this long: STALE_INPUT, s", **frange(0.01, 60.0))
+        )
+        self.declare_parameter(
+            "obstacle_tolerance",
+            0.02,
+            rw("republish obstacles when they move more than this, m", **frange(0.0, 1.0)),
+        )
+        self.declare_parameter(
+            "obstacle_period",
+            1.0,
+            rw("republish obstacles at least this often, s", **frange(0.05, 3600.0)),
+        )
+        self.declare_parameter(
+            "obstacle_every", 3, rw("detect obstacles every N-th frame", **irange(1, 1000))
+        )
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+
+        self._status = StatusPublisher(self)
+        self._pose_pub = self.create_publisher(PoseStamped, "robot_pose", POSE)
+        self._obs_pub = self.create_publisher(ObstacleArray, "obstacles", LATCHED)
+        self._lock = threading.Lock()
+        self._tracker = ObstacleTracker()
+        self._published: list[TrackedObstacle] | None = None
+        self._published_at = -1e18
+        self._frames = 0
+        self._last_frame: float | None = None  # node clock, s
+        self._started = self._now()
+        self._status_at = self._started
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self._localiser: Localiser | None = None
+        try:
+            self._localiser = self._make_localiser()
+        except (HierplanError, ValueError, TypeError) as exc:
+            self._status.set(PlannerStatus.INVALID_INPUT, f"cannot start: {exc}")
+            return
+        self.create_timer(0.1, self._watchdog)
+        p = self.get_parameter
+        video, device = p("video_file").value, p("device").value
+        if video or device >= 0:
+            source: str | int = video if video else int(device)
+            self._thread = threading.Thread(
+                target=self._capture, args=(source,), name="capture", daemon=True
+            )
+            self._thread.start()
+        else:
+            self.create_subscription(Image, "image_raw", self._on_image, SENSOR)
+        self._status.set(PlannerStatus.NO_POSE, "waiting for the first image")
+
+    # ----- set-up -------------------------------------------------------------------------
+    def _make_localiser(self) -> Localiser:
+        p = self.get_parameter
+        calib_file, world_file = p("calibration_file").value, p("world_file").value
+        cal: Calibration
+        if calib_file:
+            cal = load_calibration(calib_file)
+        elif world_file:
+            world = load_world(world_file)
+            cal = default_calibration(
+                world.field_size, p("width").value, p("height").value, p("perspective").value
+            )
+        else:
+            raise ValueError("set calibration_file, or world_file for the simulated camera")
+        front, rear = list(p("front_color").value), list(p("rear_color").value)
+        markers = MarkerSpec(
+            front_bgr=(int(front[0]), int(front[1]), int(front[2]))
+            if len(front) == 3
+            else (0, 0, 0),
+            rear_bgr=(int(rear[0]), int(rear[1]), int(rear[2])) if len(rear) == 3 else (0, 0, 0),
+            diameter=p("marker_diameter").value,
+            spacing=p("marker_spacing").value,
+        )
+        w, h = cal.image_size
+        self.get_logger().info(f"calibration for {w} x {h} images")
+        return Localiser(cal, markers)
+
+    def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
+        for prm in params:
+            if prm.name == "obstacle_every" and int(prm.value) < 1:
+                return SetParametersResult(successful=False, reason="obstacle_every must be >= 1")
+            if prm.name in ("stale_timeout", "obstacle_period") and float(prm.value) <= 0:
+                return SetParametersResult(successful=False, reason=f"{prm.name} must be > 0")
+        return SetParametersResult(successful=True)
+
+    def _now(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    # ----- input --------------------------------------------------------------------------
+    def _on_image(self, msg: Image) -> None:
+        try:
+            img = image_from_buffer(
+                msg.encoding, msg.width, msg.height, msg.step, msg.data, msg.is_bigendian
+            )
+        except ImageError as exc:
+            self._last_frame = self._now()
+            self._status.set(PlannerStatus.INVALID_INPUT, f"image_raw: {exc}")
+            return
+        self._process(img, msg.header.stamp)
+
+    def _capture(self, source: str | int) -> None:
+        cap = cv2.VideoCapture(source)
+        if not cap.isOpened():
+            self._status.set(PlannerStatus.INVALID_INPUT, f"cannot open video source {source!r}")
+            return
+        fps = cap.get(cv2.CAP_PROP_FPS) if isinstance(source, str) else 0.0
+        period = 1.0 / fps if fps and 0 < fps < 1000 else 0.0
+        try:
+            while not self._stop.is_set():
+                t0 = time.monotonic()
+                ok, frame = cap.read()
+                if not ok or frame is None:
+                    if isinstance(source, str):
+                        self.get_logger().info(f"end of video {source}")
+                        return  # the watchdog reports STALE_INPUT after stale_timeout
+                    self._status.set(PlannerStatus.INVALID_INPUT, f"cannot read from {source!r}")
+                    time.sleep(0.1)
+                    continue
+                self._process(np.asarray(frame, dtype=np.uint8), self.get_clock().now().to_msg())
+                if period:
+                    time.sleep(max(0.0, period - (time.monotonic() - t0)))
+        finally:
+            cap.release()
+
+    # ----- processing ---------------------------------------------------------------------
+    def _process(self, img: np.ndarray, stamp: Any) -> None:
+        loc = self._localiser
+        assert loc is not None
+        with self._lock:
+            self._last_frame = self._now()
+            try:
+                check_image(img, loc.calibration.image_size)
+            except ImageError as exc:
+                self._status.set(PlannerStatus.INVALID_INPUT, f"image: {exc}")
+                return
+            self._frames += 1
+            every = int(self.get_parameter("obstacle_every").value)
+            with_obstacles = self._published is None or self._frames % every == 0
+            result = loc.process(img, with_obstacles=with_obstacles)
+            if result.robot is not None:
+                r = result.robot
+                self._pose_pub.publish(pose_stamped(r.x, r.y, r.theta, stamp))
+                self._status.set(PlannerStatus.OK, "localising")
+            else:
+                self._status.set(PlannerStatus.NO_POSE, f"robot not found: {result.reason}")
+            if with_obstacles:
+                self._update_obstacles(list(result.obstacles), stamp)
+
+    def _update_obstacles(self, polygons: list[Any], stamp: Any) -> None:
+        tracked = self._tracker.update(polygons)
+        tol = float(self.get_parameter("obstacle_tolerance").value)
+        period = float(self.get_parameter("obstacle_period").value)
+        now = self._now()
+        last = self._published
+        changed = (
+            last is None
+            or [t.id for t in last] != [t.id for t in tracked]
+            or any(
+                polygons_differ(a.polygon, b.polygon, tol)
+                for a, b in zip(last, tracked, strict=True)
+            )
+        )
+        if not changed and now - self._published_at < period:
+            return
+        if changed or last is None:
+            self._published = tracked
+        msg = ObstacleArray()
+        msg.header.stamp = stamp
+        msg.header.frame_id = "map"
+        assert self._published is not None
+        msg.obstacles = [polygon_to_msg(t.polygon, t.id) for t in self._published]
+        self._obs_pub.publish(msg)
+        self._published_at = now
+
+    def _watchdog(self) -> None:
+        timeout = float(self.get_parameter("stale_timeout").value)
+        now = self._now()
+        last = self._last_frame
+        if last is None:
+            if now - self._started > timeout:
+                self._status.set(PlannerStatus.STALE_INPUT, "no image received yet")
+        elif now - last > timeout:
+            self._status.set(PlannerStatus.STALE_INPUT, f"no image for more than {timeout} s")
+        if now - self._status_at >= 1.0:  # periodic status, for late joiners and monitors
+            self._status.republish()
+            self._status_at = now
+
+    def on_shutdown(self) -> None:
+        """Stop the capture thread."""
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout=2.0)
+
+
+def main(args: list[str] | None = None) -> None:
+    """Run the node (``ros2 run hierplan_vision localiser``)."""
+    run_node(LocaliserNode, args)

@@ -1,0 +1,149 @@
+"""Node ``sim_camera``: the simulated overhead camera of the closed loop (paper Sec. IV.B).
+
+Renders the field of ``world_file`` (path or bundled name) through the default simulated
+calibration (looking down, optional ``perspective`` tilt) or ``calibration_file``, with the
+robot at the latest ``ground_truth_pose``, at ``rate`` Hz of the node clock (so it follows
+``use_sim_time``), and publishes ``sensor_msgs/Image`` (bgr8) on ``image_raw`` (QoS SENSOR)
+stamped with the render time. Until a ground-truth pose arrives it renders the empty field
+(no robot) and reports NO_POSE on ``planner_status``; a ground-truth pose that is not finite
+or not in frame ``map`` is ignored and reported as INVALID_INPUT.
+"""
+
+from __future__ import annotations
+
+import array
+import math
+import threading
+from typing import Any
+
+import numpy as np
+from geometry_msgs.msg import PoseStamped
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.node import Node
+from sensor_msgs.msg import Image
+
+from hierplan.errors import HierplanError
+from hierplan.ros.convert import pose_to_xytheta
+from hierplan.ros.node import StatusPublisher, run_node
+from hierplan.ros.qos import POSE, SENSOR
+from hierplan.vision import (
+    MarkerSpec,
+    Renderer,
+    RenderOptions,
+    default_calibration,
+    image_to_buffer,
+    load_calibration,
+)
+from hierplan.world import load_world
+from hierplan_msgs.msg import PlannerStatus
+
+__all__ = ["SimCamera", "main"]
+
+
+class SimCamera(Node):
+    """The simulated camera node (see the module docstring)."""
+
+    def __init__(self) -> None:
+        super().__init__("sim_camera")
+
+        def ro(text: str, **kw: Any) -> ParameterDescriptor:
+            return ParameterDescriptor(description=f"{text} (read at start)", read_only=True, **kw)
+
+        def frange(lo: float, hi: float) -> dict[str, Any]:
+            return {"floating_point_range": [FloatingPointRange(from_value=lo, to_value=hi)]}
+
+        def irange(lo: int, hi: int) -> dict[str, Any]:
+            return {"integer_range": [IntegerRange(from_value=lo, to_value=hi, step=1)]}
+
+        self.declare_parameter("world_file", "paper_known", ro("world YAML path or bundled name"))
+        self.declare_parameter(
+            "calibration_file", "", ro("calibration YAML; empty: the simulated camera's own")
+        )
+        self.declare_parameter("width", 320, ro("image width, px", **irange(16, 4096)))
+        self.declare_parameter("height", 240, ro("image height, px", **irange(16, 4096)))
+        self.declare_parameter("rate", 30.0, ro("frame rate, Hz", **frange(0.5, 240.0)))
+        self.declare_parameter("noise", 2.0, ro("noise std dev, grey levels", **frange(0.0, 50.0)))
+        self.declare_parameter("blur", 0.7, ro("blur std dev, px", **frange(0.0, 10.0)))
+        self.declare_parameter(
+            "lighting", 0.0, ro("lighting gradient, relative", **frange(0.0, 0.9))
+        )
+        self.declare_parameter(
+            "perspective", 0.0, ro("camera tilt: far edge shortened by this", **frange(0.0, 0.6))
+        )
+        self.declare_parameter("seed", -1, ro("noise seed; -1: random"))
+        self.declare_parameter(
+            "marker_diameter", 0.06, ro("marker disc diameter, m", **frange(0.005, 0.5))
+        )
+        self.declare_parameter(
+            "marker_spacing", 0.08, ro("marker centre distance, m", **frange(0.005, 0.5))
+        )
+        self.declare_parameter("frame_id", "camera", ro("frame id of the images"))
+
+        self._status = StatusPublisher(self)
+        p = self.get_parameter
+        world = load_world(p("world_file").value)
+        calib_file = p("calibration_file").value
+        cal = (
+            load_calibration(calib_file)
+            if calib_file
+            else default_calibration(
+                world.field_size, p("width").value, p("height").value, p("perspective").value
+            )
+        )
+        opts = RenderOptions(
+            noise=p("noise").value, blur=p("blur").value, lighting=p("lighting").value
+        )
+        markers = MarkerSpec(diameter=p("marker_diameter").value, spacing=p("marker_spacing").value)
+        self._renderer = Renderer(world, cal, opts, markers)
+        seed = p("seed").value
+        self._rng = np.random.default_rng(None if seed < 0 else seed)
+        self._frame_id = p("frame_id").value
+        self._lock = threading.Lock()
+        self._pose: tuple[float, float, float] | None = None
+        self._pub = self.create_publisher(Image, "image_raw", SENSOR)
+        self.create_subscription(PoseStamped, "ground_truth_pose", self._on_pose, POSE)
+        self._timer = self.create_timer(1.0 / p("rate").value, self._tick)
+        self._status.set(
+            PlannerStatus.NO_POSE, "no ground_truth_pose yet: rendering the field without robot"
+        )
+        w, h = cal.image_size
+        self.get_logger().info(f"rendering {world.name} at {w} x {h}, {p('rate').value} Hz")
+
+    def _on_pose(self, msg: PoseStamped) -> None:
+        x, y, th = pose_to_xytheta(msg)
+        if not all(math.isfinite(c) for c in (x, y, th)):
+            self._status.set(PlannerStatus.INVALID_INPUT, "ground_truth_pose is not finite")
+            return
+        if msg.header.frame_id not in ("map", ""):
+            self._status.set(
+                PlannerStatus.INVALID_INPUT,
+                f"ground_truth_pose in frame {msg.header.frame_id!r}, expected 'map'",
+            )
+            return
+        with self._lock:
+            self._pose = (x, y, th)
+        self._status.set(PlannerStatus.OK, "rendering")
+
+    def _tick(self) -> None:
+        with self._lock:
+            pose = self._pose
+        stamp = self.get_clock().now().to_msg()
+        img = self._renderer.render(pose, self._rng)
+        enc, w, h, step, data = image_to_buffer(img)
+        msg = Image()
+        msg.header.stamp = stamp
+        msg.header.frame_id = self._frame_id
+        msg.height, msg.width, msg.encoding, msg.step = h, w, enc, step
+        msg.is_bigendian = 0
+        msg.data = array.array("B", data)
+        self._pub.publish(msg)
+
+
+def main(args: list[str] | None = None) -> None:
+    """Run the node (``ros2 run hierplan_vision sim_camera``)."""
+    try:
+        run_node(SimCamera, args)
+    except HierplanError as exc:
+        # A bad world or calibration file: say so and exit non-zero instead of a traceback.
+        print(f"sim_camera: {exc}")
+        raise SystemExit(2) from exc

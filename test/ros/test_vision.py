@@ -1,0 +1,163 @@
+"""sim_camera + localiser over real DDS: pose and obstacles from rendered frames; statuses."""
+
+from __future__ import annotations
+
+import array
+import math
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+import pytest
+
+from test.harness import Graph, Probe
+
+pytestmark = pytest.mark.ros
+
+
+def _status_codes(box: list[Any], node: str) -> list[int]:
+    return [m.code for m in box if m.node.endswith(node)]
+
+
+def test_closed_loop_pose_and_obstacles(graph: Graph, probe: Probe) -> None:
+    from geometry_msgs.msg import PoseStamped
+
+    from hierplan.ros.convert import msg_to_polygon, pose_stamped, pose_to_xytheta, stamp_to_seconds
+    from hierplan.ros.qos import LATCHED, POSE, STATUS
+    from hierplan.world import load_world
+    from hierplan_msgs.msg import ObstacleArray, PlannerStatus
+
+    world = load_world("paper_known")
+    graph.start_node("sim_camera", "hierplan_vision", "sim_camera",
+                     params={"world_file": "paper_known", "noise": 3.0, "blur": 0.8, "seed": 1})  # fmt: skip
+    loc = graph.start_node("localiser", "hierplan_vision", "localiser",
+                           params={"world_file": "paper_known", "obstacle_every": 1})  # fmt: skip
+    poses = probe.subscribe("robot_pose", PoseStamped, POSE)
+    obstacles = probe.subscribe("obstacles", ObstacleArray, LATCHED)
+    status = probe.subscribe("planner_status", PlannerStatus, STATUS)
+    # No ground truth yet: the camera shows the empty field, the localiser says NO_POSE.
+    probe.spin_until(
+        lambda: PlannerStatus.NO_POSE in _status_codes(status, "localiser") and len(obstacles) > 0,
+        40.0,
+        "NO_POSE from the localiser and a first obstacle set",
+    )
+    probe.spin_until(lambda: any("robot not found" in m.message for m in status), 10.0, "reason")
+    assert poses == []
+    first = obstacles[-1]
+    assert first.header.frame_id == "map"
+    assert len(first.obstacles) == len(world.obstacles)
+    for truth in world.obstacles:
+        centroids = [msg_to_polygon(o).centroid for o in first.obstacles]
+        assert min(math.dist(c, truth.centroid) for c in centroids) < 0.03
+    ids = sorted(o.id for o in first.obstacles)
+    assert ids == list(range(len(world.obstacles)))
+
+    gt = probe.node.create_publisher(PoseStamped, "ground_truth_pose", POSE)
+    target = (1.0, 0.5, 0.6)
+
+    def close() -> bool:
+        gt.publish(pose_stamped(*target, probe.node.get_clock().now().to_msg()))
+        for m in poses[-5:]:
+            x, y, th = pose_to_xytheta(m)
+            if math.hypot(x - target[0], y - target[1]) < 0.01 and abs(th - target[2]) < 0.05:
+                return True
+        return False
+
+    probe.spin_until(close, 30.0, "robot_pose within 1 cm / 3 deg of the ground truth")
+    last = poses[-1]
+    assert last.header.frame_id == "map"
+    assert stamp_to_seconds(last.header.stamp) > 0
+    probe.spin_until(
+        lambda: _status_codes(status, "localiser")[-1:] == [PlannerStatus.OK], 10.0, "OK"
+    )
+    # Obstacles stay latched with the same ids; republished periodically.
+    n = len(obstacles)
+    probe.spin_until(lambda: len(obstacles) > n, 10.0, "a periodic obstacle republish")
+    assert sorted(o.id for o in obstacles[-1].obstacles) == ids
+    assert loc.running
+
+
+def test_localiser_statuses_without_and_with_bad_images(graph: Graph, probe: Probe) -> None:
+    from geometry_msgs.msg import PoseStamped
+    from sensor_msgs.msg import Image
+
+    from hierplan.ros.qos import POSE, SENSOR, STATUS
+    from hierplan.vision import Renderer, RenderOptions, default_calibration, image_to_buffer
+    from hierplan.world import load_world
+    from hierplan_msgs.msg import PlannerStatus
+
+    graph.start_node("localiser", "hierplan_vision", "localiser",
+                     params={"world_file": "paper_known", "stale_timeout": 0.5})  # fmt: skip
+    status = probe.subscribe("planner_status", PlannerStatus, STATUS)
+    poses = probe.subscribe("robot_pose", PoseStamped, POSE)
+    probe.spin_until(
+        lambda: PlannerStatus.STALE_INPUT in _status_codes(status, "localiser"), 40.0, "STALE_INPUT"
+    )
+    pub = probe.node.create_publisher(Image, "image_raw", SENSOR)
+    probe.spin_until(lambda: pub.get_subscription_count() > 0, 20.0, "the localiser's subscription")
+
+    def image(data: bytes, w: int, h: int, enc: str = "bgr8", step: int | None = None) -> Image:
+        msg = Image()
+        msg.header.stamp = probe.node.get_clock().now().to_msg()
+        msg.header.frame_id = "camera"
+        msg.width, msg.height, msg.encoding = w, h, enc
+        msg.step = step if step is not None else 3 * w
+        msg.data = array.array("B", data)
+        return msg
+
+    def send_until(make: Callable[[], Image], pred: Callable[[], bool], what: str) -> None:
+        def done() -> bool:
+            pub.publish(make())
+            time.sleep(0.02)
+            return bool(pred())
+
+        probe.spin_until(done, 20.0, what)
+
+    def latest_is(code: int, text: str) -> bool:
+        mine = [m for m in status if m.node.endswith("localiser")]
+        return bool(mine) and mine[-1].code == code and text in mine[-1].message
+
+    send_until(lambda: image(bytes(160 * 120), 160, 120, "16UC1", 320),
+               lambda: latest_is(PlannerStatus.INVALID_INPUT, "unsupported image encoding"),
+               "INVALID_INPUT for a wrong encoding")  # fmt: skip
+    send_until(lambda: image(bytes(3 * 160 * 120), 160, 120),
+               lambda: latest_is(PlannerStatus.INVALID_INPUT, "160 x 120 px but the calibration"),
+               "INVALID_INPUT for a wrong size")  # fmt: skip
+    send_until(lambda: image(bytes(100), 320, 240),
+               lambda: latest_is(PlannerStatus.INVALID_INPUT, "bytes, expected"),
+               "INVALID_INPUT for a truncated buffer")  # fmt: skip
+    assert poses == []
+    world = load_world("paper_known")
+    render = Renderer(world, default_calibration(world.field_size), RenderOptions(noise=2.0))
+    empty = image_to_buffer(render.render(None, np.random.default_rng(0)))[4]
+    send_until(lambda: image(empty, 320, 240),
+               lambda: latest_is(PlannerStatus.NO_POSE, "not in view"),
+               "NO_POSE for a frame without robot")  # fmt: skip
+    assert poses == []
+    frame = image_to_buffer(render.render((2.0, 1.2, -2.0), np.random.default_rng(0)))[4]
+    send_until(lambda: image(frame, 320, 240), lambda: len(poses) > 0, "a pose")
+    p = poses[-1].pose.position
+    assert math.hypot(p.x - 2.0, p.y - 1.2) < 0.01
+    probe.spin_until(lambda: latest_is(PlannerStatus.OK, ""), 5.0, "OK")
+    # The stream stops: STALE_INPUT again, and no more poses.
+    probe.spin_until(lambda: latest_is(PlannerStatus.STALE_INPUT, "no image for"), 10.0, "stale")
+    n = len(poses)
+    time.sleep(0.3)
+    assert len(poses) == n
+
+
+def test_localiser_without_calibration_reports_invalid_input(graph: Graph, probe: Probe) -> None:
+    from hierplan.ros.qos import STATUS
+    from hierplan_msgs.msg import PlannerStatus
+
+    graph.start_node("localiser", "hierplan_vision", "localiser",
+                     params={"calibration_file": "/nonexistent/calib.yaml"})  # fmt: skip
+    status = probe.subscribe("planner_status", PlannerStatus, STATUS)
+    probe.spin_until(
+        lambda: any(
+            m.code == PlannerStatus.INVALID_INPUT and "cannot read" in m.message for m in status
+        ),
+        40.0,
+        "INVALID_INPUT naming the calibration file",
+    )
