@@ -6,6 +6,7 @@ import array
 import math
 import time
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -160,4 +161,52 @@ def test_localiser_without_calibration_reports_invalid_input(graph: Graph, probe
         ),
         40.0,
         "INVALID_INPUT naming the calibration file",
+    )
+
+
+def test_localiser_reads_a_video_file(graph: Graph, probe: Probe, tmp_path: Path) -> None:
+    import cv2
+    from geometry_msgs.msg import PoseStamped
+
+    from hierplan.ros.convert import pose_to_xytheta
+    from hierplan.ros.qos import POSE, STATUS
+    from hierplan.vision import Renderer, RenderOptions, default_calibration
+    from hierplan.world import load_world
+    from hierplan_msgs.msg import PlannerStatus
+
+    world = load_world("paper_known")
+    cal = default_calibration(world.field_size)
+    render = Renderer(world, cal, RenderOptions(noise=2.0, blur=0.6))
+    video = tmp_path / "run.avi"
+    writer = cv2.VideoWriter(str(video), cv2.VideoWriter_fourcc(*"MJPG"), 30, (320, 240))
+    assert writer.isOpened()
+    rng = np.random.default_rng(0)
+    for _ in range(90):
+        writer.write(render.render((2.5, 1.2, 1.0), rng))
+    writer.release()
+    status = probe.subscribe("planner_status", PlannerStatus, STATUS)
+    poses = probe.subscribe("robot_pose", PoseStamped, POSE)
+    graph.start_node("localiser", "hierplan_vision", "localiser",
+                     params={"world_file": "paper_known", "video_file": str(video),
+                             "stale_timeout": 0.5})  # fmt: skip
+    graph.start_node("bad_source", "hierplan_vision", "localiser",
+                     params={"world_file": "paper_known", "video_file": str(tmp_path / "none.avi")})  # fmt: skip
+    probe.spin_until(lambda: len(poses) >= 3, 40.0, "poses from the video")
+    for m in poses:
+        x, y, th = pose_to_xytheta(m)
+        assert math.hypot(x - 2.5, y - 1.2) < 0.01
+        assert abs(th - 1.0) < math.radians(3)
+    probe.spin_until(
+        lambda: any(
+            m.node.endswith("/localiser") and m.code == PlannerStatus.STALE_INPUT for m in status
+        ),
+        20.0,
+        "STALE_INPUT after the end of the video",
+    )
+    probe.spin_until(
+        lambda: any(
+            m.node.endswith("bad_source") and m.code == PlannerStatus.INVALID_INPUT for m in status
+        ),
+        20.0,
+        "INVALID_INPUT for a missing video",
     )
