@@ -156,3 +156,26 @@ def test_replay_keeps_best_effort_qos(graph: Graph, probe: Probe, tmp_path: Path
     infos = probe.node.get_publishers_info_by_topic("/image_raw")
     assert [i.qos_profile.reliability for i in infos] == [ReliabilityPolicy.BEST_EFFORT]
     play.stop()
+
+
+def test_recorder_max_rate_throttles_one_topic(graph: Graph, probe: Probe, tmp_path: Path) -> None:
+    """``max_rate`` keeps at most that many messages per second of the throttled topic only."""
+    from hierplan.bag import BagWriter
+    from hierplan.ros.bag import Recorder
+
+    graph.python("sender", SENDER)
+    probe.wait_for_publisher("/sample/wheel_speeds")
+    writer = BagWriter(tmp_path / "bag")
+    rec = Recorder(
+        probe.node,
+        writer,
+        ["/sample/wheel_speeds", "sample/planner_status"],
+        max_rate={"sample/wheel_speeds": 2.0},
+    )
+    probe.spin_until(lambda: writer.counts.get("/sample/planner_status", 0) >= 30, 40.0, "30 msgs")
+    rec.close()
+    writer.close()
+    # 30 status messages at 10 Hz is ~3 s: at 2 Hz about 6 wheel messages are kept.
+    assert 3 <= writer.counts["/sample/wheel_speeds"] <= 9
+    assert rec.dropped["/sample/wheel_speeds"] >= 15
+    assert "/sample/planner_status" not in rec.dropped

@@ -132,6 +132,8 @@ class Recorder:
     ``topics`` (relative or absolute names) limits the recording; ``None`` records every topic
     that has a publisher. Discovery runs every ``period`` seconds, so topics that appear later
     are recorded too. ``on_message(topic, stamp_ns, data)`` is an optional tap (e.g. progress).
+    ``max_rate`` (topic -> Hz) keeps at most that many messages per second of a topic (e.g. the
+    camera stream, ~230 kB a frame); the rest are counted in ``dropped``.
     Topics whose type has no definition are skipped with a warning (listed in ``skipped``).
     """
 
@@ -142,10 +144,14 @@ class Recorder:
         topics: Iterable[str] | None = None,
         period: float = 0.2,
         on_message: Callable[[str, int, bytes], None] | None = None,
+        max_rate: dict[str, float] | None = None,
     ) -> None:
         self.node = node
         self.writer = writer
         self.wanted = None if topics is None else {_normalise(t) for t in topics}
+        self.min_gap = {_normalise(t): 1e9 / hz for t, hz in (max_rate or {}).items() if hz > 0}
+        self.dropped: dict[str, int] = {}
+        self._last_kept: dict[str, int] = {}
         self.on_message = on_message
         self.subscriptions: dict[str, Any] = {}
         self.skipped: dict[str, str] = {}
@@ -188,8 +194,16 @@ class Recorder:
             )
 
     def _callback(self, topic: str) -> Callable[[bytes], None]:
+        gap = self.min_gap.get(topic)
+
         def on_raw(data: bytes) -> None:
             stamp = time.time_ns()
+            if gap is not None:
+                last = self._last_kept.get(topic)
+                if last is not None and stamp - last < gap:
+                    self.dropped[topic] = self.dropped.get(topic, 0) + 1
+                    return
+                self._last_kept[topic] = stamp
             self.writer.write(topic, stamp, data)
             if self.on_message is not None:
                 self.on_message(topic, stamp, data)

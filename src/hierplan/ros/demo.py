@@ -39,7 +39,12 @@ class DemoMonitor:
     """Records, publishes the goal and tracks the run; see the module docstring."""
 
     def __init__(
-        self, session: Session, writer: BagWriter, world: World, publish_goal: bool = True
+        self,
+        session: Session,
+        writer: BagWriter,
+        world: World,
+        publish_goal: bool = True,
+        image_rate: float = 0.0,
     ) -> None:
         from geometry_msgs.msg import PoseStamped
         from rosgraph_msgs.msg import Clock
@@ -55,7 +60,9 @@ class DemoMonitor:
         self.goal_reached_by: str | None = None
         self.collision: str | None = None
         self.poses = 0
-        self.recorder = Recorder(node, writer)
+        self.recorder = Recorder(
+            node, writer, max_rate={"image_raw": image_rate} if image_rate > 0 else None
+        )
         node.create_subscription(PoseStamped, "ground_truth_pose", self._on_pose, POSE)
         node.create_subscription(PlannerStatus, "planner_status", self._on_status, STATUS)
         node.create_subscription(Clock, "/clock", self._on_clock, 10)

@@ -56,6 +56,13 @@ def register(sub: Any) -> None:
     )
     p.add_argument("--out", type=Path, help="output directory (default out/demo/ in the checkout)")
     p.add_argument(
+        "--image-rate",
+        type=float,
+        default=5.0,
+        metavar="HZ",
+        help="record at most HZ camera frames per wall second (default 5; 0: every frame)",
+    )
+    p.add_argument(
         "--verbose", action="store_true", help="also forward every node's log lines to stdout"
     )
     p.add_argument(
@@ -124,7 +131,7 @@ def run(args: argparse.Namespace) -> int:
     wall0 = time.monotonic()
     try:
         with ros_session("hierplan_demo") as ses:
-            mon = DemoMonitor(ses, writer, world)
+            mon = DemoMonitor(ses, writer, world, image_rate=args.image_rate)
             pm.start_all(specs)
             pm.say(f"started {len(specs)} nodes; logs in {out / 'logs'}")
             next_report = time.monotonic()
