@@ -2,7 +2,8 @@
 
 Occupancy grids from Moving AI maps or from obstacle polygons (conservative rasterisation of
 the robot-grown obstacles), A*, LPA* and D* Lite with vertex-expansion counts, a sensing and
-replanning traverse of unknown terrain, and Moving AI ``.map`` / ``.scen`` I/O. Lengths are in
+replanning traverse of unknown terrain, Moving AI ``.map`` / ``.scen`` I/O, and the
+``"unknown"`` global planner (registered in :mod:`hierplan.planning.registry` on import). Lengths are in
 cells (1 straight, sqrt(2) diagonal) unless a :class:`GridFrame` converts them to metres.
 """
 
@@ -25,6 +26,7 @@ from hierplan.grid.occupancy import (
     OccupancyGrid,
     grid_from_world,
     rasterize_obstacles,
+    rasterize_window,
 )
 from hierplan.grid.search import (
     ALGORITHMS,
@@ -34,6 +36,7 @@ from hierplan.grid.search import (
     astar,
     shortest_path,
 )
+from hierplan.grid.unknown_planner import UnknownPlanner, UnknownPlannerConfigError
 
 __all__ = [
     "ALGORITHMS",
@@ -53,6 +56,8 @@ __all__ = [
     "Scenario",
     "ScenarioFormatError",
     "SearchResult",
+    "UnknownPlanner",
+    "UnknownPlannerConfigError",
     "astar",
     "check_scenarios",
     "explore",
@@ -60,6 +65,7 @@ __all__ = [
     "parse_map",
     "parse_scenarios",
     "rasterize_obstacles",
+    "rasterize_window",
     "read_map",
     "read_scenarios",
     "shortest_path",

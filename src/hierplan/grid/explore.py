@@ -85,6 +85,7 @@ class Explorer:
         connectivity: 4 or 8.
         algorithm: one of :data:`~hierplan.grid.search.ALGORITHMS`.
         heuristic: heuristic name (default octile for 8, manhattan for 4).
+        learned: start from this learned map (kept and updated in place) instead of nothing.
 
     Raises:
         GridQueryError: bad algorithm, connectivity, heuristic or a cell outside the grid.
@@ -100,13 +101,19 @@ class Explorer:
         connectivity: int = 8,
         algorithm: str = "dstar-lite",
         heuristic: str | None = None,
+        learned: LearnedMap | None = None,
     ) -> None:
         if algorithm not in ALGORITHMS:
             raise GridQueryError(
                 f"unknown algorithm {algorithm!r} (choose from {', '.join(ALGORITHMS)})"
             )
         self.algorithm = algorithm
-        self.learned = LearnedMap.empty(width, height)
+        if learned is not None and learned.blocked.shape != (height, width):
+            raise GridQueryError(
+                f"learned map is {learned.blocked.shape[1]} x {learned.blocked.shape[0]}, "
+                f"expected {width} x {height}"
+            )
+        self.learned = learned if learned is not None else LearnedMap.empty(width, height)
         self.graph = GridGraph(self.learned.blocked, connectivity, heuristic)
         self.goal = (int(goal[0]), int(goal[1]))
         self.robot = (int(robot[0]), int(robot[1]))

@@ -20,7 +20,13 @@ from hierplan.geometry import ConvexPolygon
 from hierplan.grid.errors import GridQueryError
 from hierplan.world import World
 
-__all__ = ["GridFrame", "OccupancyGrid", "grid_from_world", "rasterize_obstacles"]
+__all__ = [
+    "GridFrame",
+    "OccupancyGrid",
+    "grid_from_world",
+    "rasterize_obstacles",
+    "rasterize_window",
+]
 
 BoolArray = NDArray[np.bool_]
 
@@ -120,27 +126,54 @@ def rasterize_obstacles(
     Raises:
         GridQueryError: a negative or non-finite radius.
     """
+    nx, ny = frame.cells
+    window = rasterize_window(
+        frame, obstacles, robot_radius, (0, 0, nx, ny), block_boundary=block_boundary
+    )
+    return OccupancyGrid(window)
+
+
+def rasterize_window(
+    frame: GridFrame,
+    obstacles: Sequence[ConvexPolygon],
+    robot_radius: float,
+    window: tuple[int, int, int, int],
+    *,
+    block_boundary: bool = True,
+) -> BoolArray:
+    """:func:`rasterize_obstacles` for the cells ``x0 <= col < x1``, ``y0 <= row < y1`` only.
+
+    ``window = (x0, y0, x1, y1)``; returns ``blocked[row - y0, col - x0]``.
+
+    Raises:
+        GridQueryError: a negative or non-finite radius, or a window outside the grid.
+    """
     r = float(robot_radius)
     if not math.isfinite(r) or r < 0:
         raise GridQueryError(f"robot radius must be finite and >= 0, got {robot_radius}")
+    x0, y0, x1, y1 = (int(v) for v in window)
     nx, ny = frame.cells
+    if not (0 <= x0 < x1 <= nx and 0 <= y0 < y1 <= ny):
+        raise GridQueryError(f"window {window} is not inside the {nx} x {ny} grid")
     dx, dy = frame.cell_size
-    ii, jj = np.meshgrid(np.arange(nx), np.arange(ny))  # shape (ny, nx): [row, col]
-    boxes = shapely.box(ii * dx, jj * dy, (ii + 1) * dx, (jj + 1) * dy)
-    blocked = np.zeros((ny, nx), dtype=np.bool_)
+    ii, jj = np.meshgrid(np.arange(x0, x1), np.arange(y0, y1))  # [row, col]
+    bx0, by0 = ii * dx, jj * dy
+    bx1, by1 = bx0 + dx, by0 + dy
+    blocked = np.zeros(ii.shape, dtype=np.bool_)
     # A tiny slack makes "touching" robust to rounding of the cell corners.
     slack = 1e-12 * max(frame.field_size)
-    for poly in obstacles:
-        shp = shapely.Polygon(poly.vertices)
-        blocked |= shapely.distance(boxes, shp) <= r + slack
+    if obstacles:
+        boxes = shapely.box(bx0, by0, bx1, by1)
+        area = shapely.box(x0 * dx - r, y0 * dy - r, x1 * dx + r, y1 * dy + r)
+        for poly in obstacles:
+            shp = shapely.Polygon(poly.vertices)
+            if shapely.intersects(area, shp):  # skip obstacles too far from the window
+                blocked |= shapely.distance(boxes, shp) <= r + slack
     if block_boundary and r > 0:
         w, h = frame.field_size
-        x0, y0 = ii * dx, jj * dy
-        x1, y1 = x0 + dx, y0 + dy
-        blocked |= (
-            (x0 <= r + slack) | (y0 <= r + slack) | (x1 >= w - r - slack) | (y1 >= h - r - slack)
-        )
-    return OccupancyGrid(blocked)
+        blocked |= (bx0 <= r + slack) | (by0 <= r + slack)
+        blocked |= (bx1 >= w - r - slack) | (by1 >= h - r - slack)
+    return blocked
 
 
 def grid_from_world(
