@@ -79,7 +79,12 @@ def read_image(path: str | Path) -> ImageU8:
 
 
 class Localiser:
-    """Robot and obstacle detection for frames taken through ``calibration``."""
+    """Robot and obstacle detection for frames taken through ``calibration``.
+
+    With ``track=True`` (a video stream) the robot is first searched near where it was in
+    the previous frame, which is several times cheaper; every frame is still judged on its
+    own (no filtering), and a miss falls back to searching the whole frame.
+    """
 
     def __init__(
         self,
@@ -87,10 +92,24 @@ class Localiser:
         markers: MarkerSpec | None = None,
         robot: RobotDetector | None = None,
         obstacles: ObstacleDetector | None = None,
+        track: bool = False,
     ) -> None:
         self.calibration = calibration
         self.robot = robot or RobotDetector(calibration, markers)
         self.obstacles = obstacles or ObstacleDetector(calibration)
+        self.track = track
+        self._hint: tuple[float, float] | None = None
+
+    def _locate(self, img: ImageU8, ch: Any = None) -> RobotPose | None:
+        if not self.track:
+            return self.robot.detect(img, ch)
+        pose = self.robot.detect(img, ch, self._hint)
+        if pose is None:
+            self._hint = None
+        else:
+            f, r = pose.front_px, pose.rear_px
+            self._hint = ((f[0] + r[0]) / 2.0, (f[1] + r[1]) / 2.0)
+        return pose
 
     def locate_robot(self, image: Any) -> RobotPose | None:
         """The robot's pose, or ``None`` (reason in ``self.robot.reason``).
@@ -98,7 +117,7 @@ class Localiser:
         Raises:
             ImageError: see :func:`check_image`.
         """
-        return self.robot.detect(check_image(image, self.calibration.image_size))
+        return self._locate(check_image(image, self.calibration.image_size))
 
     def process(self, image: Any, with_obstacles: bool = True) -> Localisation:
         """Robot and (optionally) obstacles of one frame.
@@ -107,7 +126,10 @@ class Localiser:
             ImageError: see :func:`check_image`.
         """
         img = check_image(image, self.calibration.image_size)
-        ch = cv2.split(img)
-        pose = self.robot.detect(img, ch)
-        obs = tuple(self.obstacles.detect(img, ch)) if with_obstacles else ()
+        if with_obstacles:
+            ch = cv2.split(img)
+            pose = self._locate(img, ch)
+            obs = tuple(self.obstacles.detect(img, ch))
+        else:
+            pose, obs = self._locate(img), ()
         return Localisation(pose, obs, self.robot.reason if pose is None else "")

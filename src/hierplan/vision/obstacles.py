@@ -183,9 +183,11 @@ class ObstacleDetector:
         a *= np.where(np.repeat(areas, lengths) < 0, -1.0, 1.0)[:, None]
         b = (a * world).sum(axis=1)
         polys: list[ConvexPolygon] = []
+        kept: list[int] = []
         for k, (s0, n) in enumerate(zip(starts.tolist(), lengths, strict=True)):
             if abs(areas[k]) <= 1e-6:
                 continue  # a degenerate sliver: not an obstacle
+            kept.append(k)
             v, ak, bk = world[s0 : s0 + n], a[s0 : s0 + n], b[s0 : s0 + n]
             if areas[k] < 0:
                 # Reverse to ccw; edge i of the reversed loop is edge n-2-i of the original.
@@ -193,8 +195,8 @@ class ObstacleDetector:
                 order = (np.arange(n - 2, -2, -1)) % n
                 ak, bk = ak[order], bk[order]
             polys.append(ConvexPolygon(vertices=v, A=ak, b=bk))
-        polys.sort(key=lambda p: -p.area)
-        return polys
+        by_size = np.argsort(-np.abs(areas[kept]), kind="stable").tolist() if kept else []
+        return [polys[i] for i in by_size]
 
 
 def polygons_differ(a: ConvexPolygon, b: ConvexPolygon, tolerance: float) -> bool:

@@ -30,6 +30,8 @@ __all__ = ["Blob", "RobotDetector", "RobotPose"]
 
 FloatArray = NDArray[np.float64]
 ImageU8 = NDArray[np.uint8]
+#: cv2 without its stubs, for the scalar-operand calls the stubs do not describe.
+_CV: Any = cv2
 #: ``cv2.split`` of a BGR image.
 Channels = Sequence[Any]
 
@@ -75,6 +77,15 @@ def _chroma_signal(ch: Channels, high: list[int], low: list[int]) -> ImageU8:
     return np.asarray(cv2.subtract(top, bot), dtype=np.uint8)
 
 
+def _sandwich(j: list[list[float]], c: FloatArray) -> tuple[float, float, float]:
+    """(a, b, d) of the symmetric 2 x 2 matrix J C J^T, C = [[c00, c01], [c01, c11]]."""
+    c00, c01, c11 = float(c[0, 0]), float(c[0, 1]), float(c[1, 1])
+    (j00, j01), (j10, j11) = j
+    p00, p01 = j00 * c00 + j01 * c01, j00 * c01 + j01 * c11
+    p10, p11 = j10 * c00 + j11 * c01, j10 * c01 + j11 * c11
+    return p00 * j00 + p01 * j01, p00 * j10 + p01 * j11, p10 * j10 + p11 * j11
+
+
 class RobotDetector:
     """Finds the robot's markers in BGR frames taken through ``calibration``.
 
@@ -112,6 +123,11 @@ class RobotDetector:
         self.markers = markers or MarkerSpec()
         self.min_chroma = float(min_chroma)
         self.floor_chroma = float(floor_chroma)
+        self._floor_u8 = round(self.floor_chroma)
+        self.track_radius = 0.1
+        w, h = calibration.image_size
+        corners = calibration.pixel_to_world([[0, 0], [w - 1, 0], [0, h - 1], [w - 1, h - 1]])
+        self._px_per_m_max = max(calibration.pixels_per_metre(c) for c in corners)
         self.spacing_tolerance = float(spacing_tolerance)
         self.area_range = area_range
         self.max_elongation = float(max_elongation)
@@ -141,57 +157,67 @@ class RobotDetector:
         m2_per_px2 = abs(self._det_hinv / (q * q * q))
         return self.markers.diameter / 2.0 / math.sqrt(m2_per_px2)
 
-    def _candidates(self, sig: ImageU8, image: ImageU8, count: int = 3) -> list[Blob]:
+    def _candidates(
+        self, sig: ImageU8, image: ImageU8, off: tuple[int, int] = (0, 0), count: int = 3
+    ) -> list[Blob]:
         """Up to ``count`` refined blobs at the strongest peaks of ``sig`` (modified in place:
-        each found window is cleared so the next peak is a different blob)."""
+        each found window is cleared so the next peak is a different blob). ``sig`` and
+        ``image`` may be a crop whose top-left pixel is ``off`` (u, v) of the full frame; a
+        blob touching the crop's border is refused (the caller then searches the whole frame)."""
         h, w = sig.shape
         out: list[Blob] = []
         for _ in range(count):
             _, peak_val, _, (pu, pv) = cv2.minMaxLoc(sig)
             if peak_val < self.min_chroma:
                 break
-            half = math.ceil(self._radius_px(pu, pv) * 1.6) + 2
+            half = math.ceil(self._radius_px(pu + off[0], pv + off[1]) * 1.6) + 2
             u0, v0 = pu - half, pv - half
             u1, v1 = pu + half + 1, pv + half + 1
             if u0 < 0 or v0 < 0 or u1 > w or v1 > h:
                 # A disc cut by the image border would give a biased centre: refuse it.
                 sig[max(v0, 0) : v1, max(u0, 0) : u1] = 0
                 continue
-            blob = self._refine(sig, image, u0, v0, u1, v1)
+            blob = self._refine(sig, image, u0, v0, u1, v1, off)
             sig[v0:v1, u0:u1] = 0
             if blob is not None:
                 out.append(blob)
         return out
 
     def _refine(
-        self, sig: ImageU8, image: ImageU8, u0: int, v0: int, u1: int, v1: int
+        self,
+        sig: ImageU8,
+        image: ImageU8,
+        u0: int,
+        v0: int,
+        u1: int,
+        v1: int,
+        off: tuple[int, int] = (0, 0),
     ) -> Blob | None:
-        win = sig[v0:v1, u0:u1].astype(np.float64) - self.floor_chroma
-        np.maximum(win, 0.0, out=win)
-        total = float(win.sum())
+        # Weights: the signal above ``floor_chroma`` (cv2.subtract saturates at 0); image
+        # moments of the window in C (cv2.moments) give the weighted centroid and spread.
+        win = _CV.subtract(sig[v0:v1, u0:u1], self._floor_u8)
+        m = cv2.moments(win)
+        total = m["m00"]
         if total <= 0:
             return None
-        vs = np.arange(v0, v1, dtype=np.float64)
-        us = np.arange(u0, u1, dtype=np.float64)
-        wu, wv = win.sum(axis=0), win.sum(axis=1)
-        cu = float(wu @ us) / total
-        cv = float(wv @ vs) / total
-        du, dv = us - cu, vs - cv
-        muu = float(wu @ (du * du)) / total
-        mvv = float(wv @ (dv * dv)) / total
-        muv = float(du @ (win.T @ dv)) / total
+        cu_w, cv_w = m["m10"] / total, m["m01"] / total  # window coordinates
+        muu, mvv, muv = m["mu20"] / total, m["mu02"] / total, m["mu11"] / total
         peak = float(win.max())
-        half_area = float(np.count_nonzero(win >= 0.5 * peak))
+        half_area = float(cv2.countNonZero(_CV.compare(win, 0.5 * peak, cv2.CMP_GE)))
         # Centroid covariance under i.i.d. pixel noise of std sigma on the weights:
-        # var(cu) = sigma^2 * sum((u - cu)^2) / total^2 over the weighted pixels.
-        used = (win > 0).astype(np.float64)
-        su, sv = used.sum(axis=0), used.sum(axis=1)
-        suv = float(du @ (used.T @ dv))
+        # var(cu) = sigma^2 * sum over weighted pixels of (u - cu)^2 / total^2. The sums over
+        # the weighted pixels come from the binary moments, shifted to the weighted centroid.
+        mb = cv2.moments(win, binaryImage=True)
+        nb = mb["m00"]
+        ou, ov = mb["m10"] / nb - cu_w, mb["m01"] / nb - cv_w
+        suu = mb["mu20"] + nb * ou * ou
+        svv = mb["mu02"] + nb * ov * ov
+        suv = mb["mu11"] + nb * ou * ov
         sig_n = self._noise_estimate(image, u0, v0, u1, v1)
         k2 = sig_n * sig_n / (total * total)
-        cov = k2 * np.array([[float(su @ (du * du)), suv], [suv, float(sv @ (dv * dv))]])
-        cov += np.eye(2) * 0.01**2  # floor: residual sampling bias (px^2)
-        return Blob(cu, cv, cov, half_area, (muu, mvv, muv))
+        floor = 0.01**2  # residual sampling bias (px^2)
+        cov = np.array([[k2 * suu + floor, k2 * suv], [k2 * suv, k2 * svv + floor]])
+        return Blob(off[0] + u0 + cu_w, off[1] + v0 + cv_w, cov, half_area, (muu, mvv, muv))
 
     @staticmethod
     def _noise_estimate(image: ImageU8, u0: int, v0: int, u1: int, v1: int) -> float:
@@ -206,8 +232,9 @@ class RobotDetector:
             strip = image[v0:v1, u1 : min(u1 + 4, w), 1].astype(np.int16)
         if strip.shape[1] < 2:
             return 3.0
-        d = np.abs(np.diff(strip, axis=1)).ravel()
-        return max(0.5, float(np.median(d)) / 0.954)
+        d = np.abs(strip[:, 1:] - strip[:, :-1]).ravel()
+        k = d.size // 2
+        return max(0.5, float(np.partition(d, k)[k]) / 0.954)
 
     def _expected_area(self, uv: tuple[float, float]) -> float:
         r = self._radius_px(*uv)
@@ -249,13 +276,38 @@ class RobotDetector:
         ]
         return x, y, jac
 
-    def detect(self, image: ImageU8, channels: Channels | None = None) -> RobotPose | None:
+    def detect(
+        self,
+        image: ImageU8,
+        channels: Channels | None = None,
+        hint: tuple[float, float] | None = None,
+    ) -> RobotPose | None:
         """The robot's pose in ``image`` (BGR uint8 of the calibration's size), or ``None``
         when no valid marker pair is visible (``self.reason`` then says why). ``channels``:
-        ``cv2.split(image)`` if the caller already has it."""
-        ch = channels if channels is not None else cv2.split(image)
-        fronts = self._candidates(_chroma_signal(ch, *self._front), image)
-        rears = self._candidates(_chroma_signal(ch, *self._rear), image)
+        ``cv2.split(image)`` if the caller already has it. ``hint``: the robot's pixel
+        position in the previous frame; the search then starts in a window around it
+        (``track_radius`` m beyond the markers) and falls back to the whole frame."""
+        if hint is not None:
+            u, v = hint
+            half = math.ceil(
+                (self.markers.spacing / 2 + self.markers.diameter + self.track_radius)
+                * self._px_per_m_max
+            )
+            h, w = image.shape[:2]
+            u0, v0 = max(int(u) - half, 0), max(int(v) - half, 0)
+            u1, v1 = min(int(u) + half + 1, w), min(int(v) + half + 1, h)
+            if u1 - u0 > 4 and v1 - v0 > 4:
+                crop = image[v0:v1, u0:u1]
+                pose = self._detect(crop, cv2.split(crop), (u0, v0))
+                if pose is not None:
+                    return pose
+        return self._detect(image, channels if channels is not None else cv2.split(image))
+
+    def _detect(
+        self, image: ImageU8, ch: Channels, off: tuple[int, int] = (0, 0)
+    ) -> RobotPose | None:
+        fronts = self._candidates(_chroma_signal(ch, *self._front), image, off)
+        rears = self._candidates(_chroma_signal(ch, *self._rear), image, off)
         if not fronts or not rears:
             missing = "front" if not fronts else "rear"
             self.reason = f"{missing} marker not in view"
@@ -285,13 +337,15 @@ class RobotDetector:
         theta = math.atan2(dy, dx)
         # Propagate the centroid covariances: world = J * pixel for each disc; the midpoint
         # takes half of each, the heading d(theta)/d(front) = n = (-dy, dx) / d^2 = -d/d(rear).
-        cf = np.asarray(jf) @ f.cov @ np.asarray(jf).T
-        cr = np.asarray(jr) @ r.cov @ np.asarray(jr).T
-        n = np.array([-dy, dx]) / (dist * dist)
-        cov = np.empty((3, 3))
-        cov[:2, :2] = (cf + cr) / 4.0
-        cxy_t = (cf - cr) @ n / 2.0
-        cov[:2, 2] = cov[2, :2] = cxy_t
-        cov[2, 2] = float(n @ (cf + cr) @ n)
+        # (Plain float arithmetic: a handful of 2 x 2 products costs less than numpy calls.)
+        fa, fb, fd = _sandwich(jf, f.cov)
+        ra, rb, rd = _sandwich(jr, r.cov)
+        n0, n1 = -dy / (dist * dist), dx / (dist * dist)
+        sa, sb, sd = fa + ra, fb + rb, fd + rd
+        da, db, dd = fa - ra, fb - rb, fd - rd
+        ct_x = (da * n0 + db * n1) / 2.0
+        ct_y = (db * n0 + dd * n1) / 2.0
+        ctt = n0 * n0 * sa + 2.0 * n0 * n1 * sb + n1 * n1 * sd
+        cov = np.array([[sa / 4.0, sb / 4.0, ct_x], [sb / 4.0, sd / 4.0, ct_y], [ct_x, ct_y, ctt]])
         self.reason = ""
         return RobotPose((fx + rx) / 2.0, (fy + ry) / 2.0, theta, cov, (f.u, f.v), (r.u, r.v))

@@ -210,3 +210,20 @@ def test_bad_detector_settings(world: World) -> None:
         MarkerSpec(diameter=0.1, spacing=0.05)
     with pytest.raises(VisionError, match="too grey"):
         MarkerSpec(front_bgr=(120, 120, 120))
+
+
+def test_tracking_mode_matches_single_frame_and_recovers(world: World) -> None:
+    cal = default_calibration(world.field_size, tilt=0.2)
+    render = Renderer(world, cal, RenderOptions(noise=4, blur=0.8))
+    single, tracked = Localiser(cal), Localiser(cal, track=True)
+    rng = np.random.default_rng(8)
+    path = [(0.3 + 0.02 * k, 0.3 + 0.01 * k, 0.4 + 0.05 * k) for k in range(10)]
+    path += [(3.2, 2.0, -2.0), (3.21, 2.0, -2.0)]  # a jump: the window misses, full search
+    for pose in path:
+        img = render.render(pose, rng)
+        a, b = single.locate_robot(img), tracked.locate_robot(img)
+        assert a is not None
+        assert b is not None
+        assert (b.x, b.y, b.theta) == pytest.approx((a.x, a.y, a.theta), abs=1e-9)
+    assert tracked.locate_robot(render.render(None, rng)) is None
+    assert tracked.locate_robot(render.render((1.0, 1.0, 0.0), rng)) is not None
