@@ -50,6 +50,24 @@ def _prepend(value: str | None, items: list[str]) -> str:
     return os.pathsep.join(new + parts)
 
 
+def _egg_link_targets(sites: list[str]) -> list[str]:
+    out: list[str] = []
+    for site in sites:
+        try:
+            links = [e for e in os.scandir(site) if e.name.endswith(".egg-link")]
+        except OSError:
+            continue
+        for link in links:
+            try:
+                with open(link.path) as f:
+                    target = f.readline().strip()
+            except OSError:
+                continue
+            if target and target not in out:
+                out.append(target)
+    return out
+
+
 def workspace_env(
     base: Mapping[str, str] | None = None, root: Path | None = None
 ) -> dict[str, str]:
@@ -67,6 +85,9 @@ def workspace_env(
     env["AMENT_PREFIX_PATH"] = _prepend(env.get("AMENT_PREFIX_PATH"), [*prefixes, str(venv)])
     env["LD_LIBRARY_PATH"] = _prepend(env.get("LD_LIBRARY_PATH"), [f"{p}/lib" for p in prefixes])
     sites = [f"{p}/lib/{_PY}/site-packages" for p in prefixes]
+    # --symlink-install leaves an egg-link whose target (build/<pkg>, with the .egg-info the
+    # console scripts look up) is only found via a .pth, which PYTHONPATH entries never read.
+    sites += _egg_link_targets(sites)
     env["PYTHONPATH"] = _prepend(env.get("PYTHONPATH"), [*sites, str(root / "src")])
     for key, value in DEFAULTS.items():
         env.setdefault(key, value)
