@@ -7,7 +7,10 @@ from setuptools import find_packages, setup
 PACKAGE = "hierplan_terk_bridge"
 
 # Executables, as `ros2 run hierplan_terk_bridge <name>`: name -> module:function.
-NODES: dict[str, str] = {}
+NODES: dict[str, str] = {
+    "terk_bridge": "hierplan_terk_bridge.terk_bridge:main",
+    "qwerk_emulator": "hierplan_terk_bridge.qwerk_emulator:main",
+}
 
 setup(
     name=PACKAGE,

@@ -1,0 +1,297 @@
+"""Node ``qwerk_emulator``: a simulated Qwerk serving ``TeRK::MotorController`` over ZeroC Ice.
+
+The Ice adapter listens on ``tcp -h <host> -p <port>`` (default 127.0.0.1:10101) with the
+object identity ``identity``. Each received MotorCommand sets the motor targets of
+:class:`hierplan.terk.QwerkModel`, which ramps each motor at the commanded acceleration and moves
+the robot by the TeRK kinematics (paper Eqs. 6-8) with optional wheel noise and slip, starting at
+the world's start pose. A command out of range for the configured limits is not applied and is
+reported as INVALID_INPUT. A step that would make the robot disc touch an obstacle or the field
+edge is not taken: the motors stop and COLLISION is reported.
+
+Time: messages are stamped with the physics time, which starts at the wall time of start. With
+``time_scale`` = 1 the physics runs at wall-clock speed (catching up when late). Otherwise the emulator owns simulated time: it publishes ``/clock`` advancing
+``time_scale`` times as fast as the wall clock (the other nodes run with ``use_sim_time:=true``)
+and stamps its messages with that time.
+
+Publishes: ``ground_truth_pose`` (PoseStamped, frame map, ``rate`` Hz of simulated time),
+``applied_wheel_speeds`` (WheelSpeeds: the motors' actual rim speeds), ``planner_status``,
+``/clock`` (only when ``time_scale`` != 1). With ``command_log`` set, every received command is
+appended to that file as one JSON line (receipt wall time, fields, problems found).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import threading
+import time
+from pathlib import Path
+from typing import IO, Any
+
+from builtin_interfaces.msg import Time as TimeMsg
+from geometry_msgs.msg import PoseStamped
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    SetParametersResult,
+)
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rosgraph_msgs.msg import Clock
+
+from hierplan.errors import HierplanError
+from hierplan.ros.convert import pose_stamped
+from hierplan.ros.node import StatusPublisher, run_node
+from hierplan.ros.qos import POSE
+from hierplan.terk import (
+    DEFAULT_ACCELERATION,
+    DEFAULT_IDENTITY,
+    DEFAULT_PORT,
+    DEFAULT_TICKS_PER_REVOLUTION,
+    DriveConfig,
+    MotorCommandData,
+    MotorServer,
+    QwerkModel,
+    command_problems,
+)
+from hierplan.world import load_world
+from hierplan_msgs.msg import PlannerStatus, WheelSpeeds
+
+__all__ = ["QwerkEmulator", "main"]
+
+_READ_ONLY = "read at start"
+
+
+def _stamp(seconds: float) -> TimeMsg:
+    sec = math.floor(seconds)
+    return TimeMsg(sec=int(sec), nanosec=min(int((seconds - sec) * 1e9), 999_999_999))
+
+
+class QwerkEmulator(Node):
+    """The Qwerk emulator node (see the module docstring)."""
+
+    def __init__(self) -> None:
+        super().__init__("qwerk_emulator")
+        d = ParameterDescriptor
+
+        def ro(text: str, **kw: Any) -> ParameterDescriptor:
+            return d(description=f"{text} ({_READ_ONLY})", read_only=True, **kw)
+
+        def frange(lo: float, hi: float) -> list[FloatingPointRange]:
+            return [FloatingPointRange(from_value=lo, to_value=hi, step=0.0)]
+
+        def irange(lo: int, hi: int) -> list[IntegerRange]:
+            return [IntegerRange(from_value=lo, to_value=hi, step=1)]
+
+        self.declare_parameter("world_file", "paper_known", ro("world YAML path or bundled name"))
+        self.declare_parameter("host", "127.0.0.1", ro("address the Ice adapter binds"))
+        self.declare_parameter(
+            "port", DEFAULT_PORT, ro("Ice TCP port", integer_range=irange(0, 65535))
+        )
+        self.declare_parameter("identity", DEFAULT_IDENTITY, ro("Ice object identity"))
+        self.declare_parameter(
+            "rate",
+            100.0,
+            ro("physics and pose rate, Hz of sim time", floating_point_range=frange(1.0, 1000.0)),
+        )
+        self.declare_parameter(
+            "time_scale",
+            1.0,
+            ro(
+                "sim time / wall time; != 1 publishes /clock",
+                floating_point_range=frange(0.01, 100.0),
+            ),
+        )
+        self.declare_parameter(
+            "wheel_noise",
+            0.0,
+            ro("wheel speed noise std dev, m/s", floating_point_range=frange(0.0, 1.0)),
+        )
+        self.declare_parameter(
+            "wheel_slip",
+            0.0,
+            ro("fraction of rim speed lost to slip", floating_point_range=frange(0.0, 0.99)),
+        )
+        self.declare_parameter("seed", -1, ro("noise seed; -1: random"))
+        self.declare_parameter(
+            "ticks_per_revolution",
+            DEFAULT_TICKS_PER_REVOLUTION,
+            ro("encoder ticks per wheel revolution"),
+        )
+        self.declare_parameter(
+            "left_port", 0, ro("motor port of the left wheel", integer_range=irange(0, 3))
+        )
+        self.declare_parameter(
+            "right_port", 1, ro("motor port of the right wheel", integer_range=irange(0, 3))
+        )
+        self.declare_parameter("left_direction", 1, ro("+1 or -1: sense of the left motor"))
+        self.declare_parameter("right_direction", 1, ro("+1 or -1: sense of the right motor"))
+        self.declare_parameter(
+            "command_log", "", ro("JSON-lines file of received commands; empty: off")
+        )
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+
+        p = self.get_parameter
+        world = load_world(p("world_file").value)
+        robot = world.robot
+        self._config = DriveConfig(
+            wheel_radius=robot.wheel_radius,
+            ticks_per_revolution=p("ticks_per_revolution").value,
+            left_port=p("left_port").value,
+            right_port=p("right_port").value,
+            left_direction=p("left_direction").value,
+            right_direction=p("right_direction").value,
+            acceleration=DEFAULT_ACCELERATION,
+            max_wheel_speed=robot.max_wheel_speed,
+            min_wheel_speed=min(
+                robot.min_wheel_speed, -robot.max_wheel_speed
+            ),  # the motors reverse
+        )
+        seed = p("seed").value
+        self._model = QwerkModel(
+            world,
+            self._config,
+            p("wheel_noise").value,
+            p("wheel_slip").value,
+            None if seed < 0 else seed,
+        )
+        self._world = world
+        self._time_scale = float(p("time_scale").value)
+        self._dt = 1.0 / float(p("rate").value)
+        self._lock = threading.Lock()
+        self._in_collision = False
+        self._received = 0
+
+        log_path = p("command_log").value
+        self._log: IO[str] | None = None
+        if log_path:
+            Path(log_path).parent.mkdir(parents=True, exist_ok=True)
+            self._log = open(log_path, "a", buffering=1)  # noqa: SIM115 - closed in on_shutdown
+
+        self._status = StatusPublisher(self)
+        self._pose_pub = self.create_publisher(PoseStamped, "ground_truth_pose", POSE)
+        self._wheel_pub = self.create_publisher(WheelSpeeds, "applied_wheel_speeds", POSE)
+        self._clock_pub = (
+            self.create_publisher(Clock, "/clock", 10) if self._time_scale != 1.0 else None
+        )
+
+        self._server = MotorServer(
+            self._on_command, p("host").value, p("port").value, p("identity").value
+        )
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, name="qwerk_physics", daemon=True)
+        self._thread.start()
+        self.get_logger().info(
+            f"serving {p('identity').value} on tcp -h {self._server.host} -p {self._server.port}, "
+            f"world {world.name}, time_scale {self._time_scale}"
+        )
+        self._status.set(PlannerStatus.OK, f"serving on port {self._server.port}")
+
+    def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
+        # Every parameter is read-only (declared so); this only catches what the descriptors
+        # cannot express.
+        for prm in params:
+            if prm.name in ("left_direction", "right_direction") and prm.value not in (1, -1):
+                return SetParametersResult(successful=False, reason=f"{prm.name}: must be +1 or -1")
+        return SetParametersResult(successful=True)
+
+    # ----- Ice side (runs in the Ice server thread) ---------------------------------------------
+
+    def _on_command(self, cmd: MotorCommandData | None, problem: str, t: float) -> None:
+        problems = [problem] if cmd is None else command_problems(cmd, self._config)
+        with self._lock:
+            self._received += 1
+            if not problems and cmd is not None:
+                self._model.apply(cmd)
+            sim_time = self._model.time
+        if self._log is not None:
+            entry: dict[str, Any] = {"t": t, "sim_time": sim_time, "problems": problems}
+            if cmd is not None:
+                entry.update(
+                    mask=list(cmd.mask),
+                    modes=[m.name for m in cmd.modes],
+                    positions=list(cmd.positions),
+                    velocities=list(cmd.velocities),
+                    accelerations=list(cmd.accelerations),
+                    off=cmd.is_off,
+                )
+            self._log.write(json.dumps(entry) + "\n")
+        if problems:
+            self.get_logger().warning(
+                f"command not applied: {'; '.join(problems)}", throttle_duration_sec=1.0
+            )
+            self._status.set(PlannerStatus.INVALID_INPUT, "received an out-of-range motor command")
+
+    # ----- physics loop -------------------------------------------------------------------------
+
+    def _run(self) -> None:
+        dt, scale = self._dt, self._time_scale
+        sim_base = time.time()  # simulated time starts at the wall time of start
+        next_wall = time.monotonic()
+        while not self._stop.is_set():
+            with self._lock:
+                result = self._model.advance(dt)
+                sim = sim_base + self._model.time
+            try:
+                self._publish(result, sim)
+            except Exception as exc:  # the context is shutting down: stop quietly
+                if not self._stop.is_set():
+                    self.get_logger().error(f"publish failed: {exc}")
+                return
+            next_wall += dt / scale
+            delay = next_wall - time.monotonic()
+            if delay < -1.0:
+                # Far behind (a loaded machine): give up catching up rather than burst; simulated
+                # time then lags the wall clock by the lost interval.
+                self.get_logger().warning(
+                    f"physics {-delay:.2f} s behind the wall clock", throttle_duration_sec=5.0
+                )
+                next_wall = time.monotonic()
+            elif delay > 0:
+                self._stop.wait(delay)
+
+    def _publish(self, result: Any, sim: float) -> None:
+        # Stamps are the physics time, so poses and their stamps agree exactly even when the
+        # loop runs late; at time_scale 1 that is the wall clock (as long as it keeps up).
+        stamp = _stamp(sim)
+        if self._clock_pub is not None:
+            self._clock_pub.publish(Clock(clock=stamp))
+        pose = result.pose
+        self._pose_pub.publish(pose_stamped(pose.x, pose.y, pose.theta, stamp, "map"))
+        wheels = WheelSpeeds(left=float(result.left), right=float(result.right))
+        wheels.header.stamp = stamp
+        wheels.header.frame_id = "base_link"
+        self._wheel_pub.publish(wheels)
+        if result.collision is not None:
+            if not self._in_collision:
+                self._in_collision = True
+                self._status.set(PlannerStatus.COLLISION, f"{result.collision}; motors stopped")
+        elif self._in_collision and (result.left != 0.0 or result.right != 0.0):
+            self._in_collision = False
+            self._status.set(PlannerStatus.OK, "clear of obstacles, moving again")
+
+    def on_shutdown(self) -> None:
+        """Stop the physics, close the Ice adapter and the command log."""
+        self._stop.set()
+        self._thread.join(timeout=2.0)
+        self._server.close()
+        if self._log is not None:
+            self._log.close()
+            self._log = None
+
+
+def _factory() -> QwerkEmulator:
+    try:
+        return QwerkEmulator()
+    except HierplanError as exc:
+        # A bad world file or a busy port: say so plainly and exit non-zero.
+        import rclpy.logging
+
+        rclpy.logging.get_logger("qwerk_emulator").fatal(str(exc))
+        raise SystemExit(2) from exc
+
+
+def main(args: list[str] | None = None) -> None:
+    """Entry point of ``ros2 run hierplan_terk_bridge qwerk_emulator``."""
+    run_node(_factory, args)
