@@ -174,7 +174,7 @@ class LocaliserNode(Node):
         )
         w, h = cal.image_size
         self.get_logger().info(f"calibration for {w} x {h} images")
-        return Localiser(cal, markers)
+        return Localiser(cal, markers, track=True)
 
     def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
         for prm in params:
