@@ -210,16 +210,51 @@ def build_cspace(
         empty = shapely.Polygon()
         return CSpace((w, h), radius, segments, 0.0, tuple(grown), empty, shapely.Polygon(), empty)
     if grown:
-        polys = shapely.polygons(grown) if len({g.shape[0] for g in grown}) == 1 else None
-        if polys is None:
-            polys = np.array([shapely.Polygon(g) for g in grown], dtype=object)
-        union = _fast_union(np.asarray(polys))
-        free = shapely.difference(shrunk, union, grid_size=GRID)
+        sizes = [g.shape[0] for g in grown]
+        rings = shapely.linearrings(
+            np.vstack(grown), indices=np.repeat(np.arange(len(grown)), sizes)
+        )
+        union = _fast_union(np.asarray(shapely.polygons(rings)))
+        free = _subtract(shrunk, union)
     else:
         union = shapely.Polygon()
         free = shrunk
     excess = radius * (1.0 / math.cos(math.pi / segments) * _SAFETY - 1.0) + _MARGIN
     return CSpace((w, h), radius, segments, excess, tuple(grown), union, shrunk, free)
+
+
+def _subtract(shrunk: shapely.Polygon, union: shapely.Geometry) -> shapely.Geometry:
+    """``shrunk`` minus the disjoint grown obstacles ``union``, without a full overlay.
+
+    Obstacles strictly inside the shrunk field become holes directly (they are pairwise
+    disjoint, so the polygon with holes is valid); only those reaching the field boundary go
+    through a (snap-rounded) difference.
+    """
+    parts = shapely.get_parts(union)
+    if parts.size == 0:
+        return shrunk
+    inner = shapely.contains_properly(shrunk, parts)
+    base: shapely.Geometry = shrunk
+    if not np.all(inner):
+        base = shapely.difference(
+            shrunk, shapely.union_all(parts[~inner], grid_size=GRID), grid_size=GRID
+        )
+    holes = parts[inner]
+    if holes.size == 0:
+        return base
+    comps = shapely.get_parts(base)
+    if comps.size == 1:
+        c = comps[0]
+        old = shapely.get_interior_ring(c, np.arange(shapely.get_num_interior_rings(c)))
+        rings = np.concatenate([old, shapely.get_exterior_ring(holes)])
+        return shapely.polygons(shapely.get_exterior_ring(c), holes=rings)
+    # Several components: give each hole to the component that contains it.
+    owner = [int(np.flatnonzero(shapely.contains_properly(comps, h))[0]) for h in holes]
+    out = []
+    for i, c in enumerate(comps):
+        mine = [holes[j].exterior for j in range(holes.size) if owner[j] == i]
+        out.append(shapely.Polygon(c.exterior, [*c.interiors, *mine]) if mine else c)
+    return shapely.MultiPolygon(out)
 
 
 def _fast_union(polys: NDArray[np.object_]) -> shapely.Geometry:
@@ -237,7 +272,7 @@ def _fast_union(polys: NDArray[np.object_]) -> shapely.Geometry:
     keep = a < b
     a, b = a[keep], b[keep]
     if a.size == 0:
-        return shapely.MultiPolygon(list(polys))
+        return shapely.multipolygons(polys)
     # Connected components of the overlap graph (union-find on the pairs).
     parent = np.arange(n)
 
@@ -252,11 +287,11 @@ def _fast_union(polys: NDArray[np.object_]) -> shapely.Geometry:
         if ri != rj:
             parent[max(ri, rj)] = min(ri, rj)
     roots = np.array([find(i) for i in range(n)])
-    parts: list[shapely.Geometry] = []
-    for r in np.unique(roots):
-        members = polys[roots == r]
-        if len(members) > 1:
-            parts.extend(shapely.get_parts(shapely.union_all(members, grid_size=GRID)))
-        else:
-            parts.extend(members)
-    return shapely.MultiPolygon(parts)
+    counts = np.bincount(roots, minlength=n)
+    single = counts[roots] == 1
+    parts: list[shapely.Geometry] = list(polys[single])
+    clustered = np.flatnonzero(~single)
+    # One small union per cluster of overlapping obstacles (far cheaper than one big union).
+    for r in np.unique(roots[clustered]):
+        parts.extend(shapely.get_parts(shapely.union_all(polys[roots == r], grid_size=GRID)))
+    return shapely.multipolygons(np.asarray(parts, dtype=object))

@@ -7,15 +7,12 @@ waypoints from start to goal and the path length, m):
   the start and goal in the cost and heuristic. Its waypoints run through the centroids and the
   midpoints of the shared edges, so every segment stays inside one triangle.
 - :func:`search_funnel` -- triangulation A* in the spirit of Demyen and Buro's TA*: a search
-  state is a triangle entered through one of its edges; ``g`` is a *lower bound* on the length
-  of any path from the start to that edge through the channel so far (at least the straight
-  distance from the start to the edge), ``h`` the distance from the edge to the goal, so
-  ``f = g + h`` never overestimates the shortest path through the channel. Each time the goal
-  triangle is reached the funnel algorithm gives the exact shortest path in that channel; the
-  search goes on while some open state could still lead to a shorter one (``f`` below the best
-  length found), so the result is the best channel it saw. Alternative channels into the same
-  state are pruned by the length of a real path through them (a greedy string pull), which
-  keeps the search small.
+  state is a triangle entered through one of its edges, costed by the length of a real path
+  through its channel (a greedy string pull) with the straight-line distance to the goal as an
+  admissible, consistent heuristic. Each time the goal triangle is reached the funnel algorithm
+  gives the exact shortest path in that channel; the search goes on while some open state could
+  still beat the best exact length. With ``certify=True`` it orders states by lower bounds
+  instead (TA*'s admissible bounds) and returns the shortest path over all channels.
 """
 
 from __future__ import annotations
@@ -32,6 +29,7 @@ from numpy.typing import NDArray
 from hierplan.planning.triangulation import Triangulation
 
 __all__ = [
+    "CERTIFY_MAX_TRIANGLES",
     "SearchResult",
     "channel_portals",
     "funnel",
@@ -215,6 +213,10 @@ def _dedupe(p: FloatArray) -> FloatArray:
     return np.asarray(p[keep], dtype=np.float64)
 
 
+#: Up to this many triangles the default funnel search certifies its channel (TA* bounds).
+CERTIFY_MAX_TRIANGLES = 2500
+
+
 class _Node:
     """A search state on a persistent linked list (the channel back to the start)."""
 
@@ -243,27 +245,53 @@ def search_funnel(
     goal: Point,
     t_start: int,
     t_goal: int,
+    certify: bool | None = None,
     max_goal_evaluations: int = 64,
+    heuristic_weight: float = 1.2,
 ) -> SearchResult | None:
-    """Triangulation A* with admissible bounds plus the funnel algorithm (module docstring).
+    """Triangulation A* plus the funnel algorithm (see the module docstring).
 
-    ``max_goal_evaluations`` caps how many channels reaching the goal are string-pulled before
-    the best so far is returned. ``None`` when the goal triangle is unreachable.
+    Every search state carries two numbers: ``g_ub``, the length of a real path from the start
+    to its entry edge through its channel (greedy string pull: each step goes straight to the
+    nearest point of the next edge, which stays inside the convex triangle), and ``g_lb``, a
+    lower bound on any such path (the distance from the start to the edge, never decreasing
+    along the channel). ``h`` is the straight-line distance to the goal, admissible and
+    consistent for both.
+
+    - default: states are expanded in order of ``g_ub + h`` (A* on the pulled-path lengths, so
+      it finds the channel whose greedy path is shortest); every channel reaching the goal
+      is string-pulled exactly, and the search stops when no open state's ``g_ub + h`` is below
+      the best exact length.
+      With ``heuristic_weight`` w > 1 the order is ``g_ub + w h`` (weighted A*): far fewer
+      expansions on large maps, the pulled path within a factor w of the best one.
+    - ``certify=True``: states are expanded in order of the lower bound ``g_lb + h`` and the
+      search stops only when no open state could lead to a shorter path through any channel:
+      the result is then the shortest path over all channels (TA*), at a much higher cost.
+    - ``certify=None`` (default): certify on triangulations of up to
+      :data:`CERTIFY_MAX_TRIANGLES` triangles, where it costs a millisecond or two, else the
+      weighted search.
+
+    ``max_goal_evaluations`` caps how many goal-reaching channels are string-pulled. Returns
+    ``None`` when the goal triangle is unreachable.
     """
     if t_start == t_goal:
         wp = np.array([start, goal], dtype=np.float64)
         return SearchResult([t_start], wp, polyline_length(wp), 1)
+    if certify is None:
+        certify = len(tri) <= CERTIFY_MAX_TRIANGLES
     sx, sy = start
     gx, gy = goal
-    # Lower bounds per directed edge, vectorised once: distance from start and to goal.
-    ds = _edge_distances(tri, np.asarray(start, dtype=np.float64)).tolist()
-    dg = _edge_distances(tri, np.asarray(goal, dtype=np.float64)).tolist()
+    ds = _edge_distances(tri, np.asarray(start, dtype=np.float64)).tolist() if certify else None
+    dg = _edge_distances(tri, np.asarray(goal, dtype=np.float64)).tolist() if certify else None
     nbr = tri.neighbors.tolist()
     P = tri.points[tri.triangles]
     ax_ = P[..., 0].tolist()
     ay_ = P[..., 1].tolist()
+    hypot = math.hypot
+    wh = float(heuristic_weight)
     root = _Node(t_start, sx, sy, 0.0, None)
-    heap: list[tuple[float, float, int, _Node]] = [(math.hypot(gx - sx, gy - sy), 0.0, 0, root)]
+    h0 = hypot(gx - sx, gy - sy)
+    heap: list[tuple[float, float, int, _Node]] = [(h0, 0.0, 0, root)]
     best_ub: dict[tuple[int, int], float] = {}
     best_len = math.inf
     best_path: FloatArray | None = None
@@ -271,8 +299,10 @@ def search_funnel(
     counter = 1
     expanded = 0
     evaluations = 0
+    push = heapq.heappush
+    pop = heapq.heappop
     while heap:
-        f, g, _, node = heapq.heappop(heap)
+        f, glb, _, node = pop(heap)
         if f >= best_len * (1.0 - 1e-12):
             break
         expanded += 1
@@ -290,25 +320,30 @@ def search_funnel(
         parent_t = node.parent.t if node.parent is not None else -1
         row = nbr[t]
         axt, ayt = ax_[t], ay_[t]
+        nx, ny, ngub = node.x, node.y, node.gub
         for k in range(3):
             u = row[k]
             if u < 0 or u == parent_t:
                 continue
             # Greedy pull: the point of the exit edge closest to the current point.
             x0, y0 = axt[k], ayt[k]
-            x1, y1 = axt[(k + 1) % 3], ayt[(k + 1) % 3]
-            ex, ey = x1 - x0, y1 - y0
-            ee = ex * ex + ey * ey
-            s = max(0.0, min(1.0, ((node.x - x0) * ex + (node.y - y0) * ey) / ee))
-            qx, qy = x0 + s * ex, y0 + s * ey
-            gub = node.gub + math.hypot(qx - node.x, qy - node.y)
+            k1 = k + 1 if k < 2 else 0
+            ex, ey = axt[k1] - x0, ayt[k1] - y0
+            s_ = ((nx - x0) * ex + (ny - y0) * ey) / (ex * ex + ey * ey)
+            s_ = 0.0 if s_ < 0.0 else (1.0 if s_ > 1.0 else s_)
+            qx, qy = x0 + s_ * ex, y0 + s_ * ey
+            gub = ngub + hypot(qx - nx, qy - ny)
             key = (u, t)
             if gub >= best_ub.get(key, math.inf):
                 continue
             best_ub[key] = gub
-            glb = max(g, ds[t][k])
-            f2 = max(f, glb + dg[t][k])
-            heapq.heappush(heap, (f2, glb, counter, _Node(u, qx, qy, gub, node)))
+            if ds is not None and dg is not None:
+                glb2 = max(glb, ds[t][k])
+                f2 = max(f, glb2 + dg[t][k])
+            else:
+                glb2 = 0.0
+                f2 = gub + wh * hypot(gx - qx, gy - qy)
+            push(heap, (f2, glb2, counter, _Node(u, qx, qy, gub, node)))
             counter += 1
     if best_path is None:
         return None

@@ -3,10 +3,10 @@
 The free region (a polygon with holes, or several) is triangulated with GEOS's constrained
 Delaunay triangulator (``shapely.constrained_delaunay_triangles``). Every triangle edge joins
 two vertices of the region and the region's edges are triangle edges, so no triangle crosses an
-obstacle. The triangulator's cost grows faster than linearly with the vertex count, so a large
-region is first cut into tiles along grid lines and each tile is triangulated on its own: the
-cut points lie on both sides of every tile line, so the triangles still meet edge to edge and
-form one adjacency graph (each tile's triangulation is constrained Delaunay within its tile).
+obstacle. Optionally (``tile=True``) a large region is first cut into tiles along grid lines and each
+tile is triangulated on its own: the cut points lie on both sides of every tile line, so the
+triangles still meet edge to edge and form one adjacency graph (each tile's triangulation is
+constrained Delaunay within its tile).
 """
 
 from __future__ import annotations
@@ -98,12 +98,13 @@ def _tile_boxes(
     return [shapely.box(xs[i], ys[j], xs[i + 1], ys[j + 1]) for i in range(nx) for j in range(ny)]
 
 
-def triangulate(free: shapely.Geometry, tile: bool = True) -> Triangulation:
+def triangulate(free: shapely.Geometry, tile: bool = False) -> Triangulation:
     """Constrained Delaunay triangulation of a polygonal region with its adjacency graph.
 
     Args:
         free: a shapely Polygon or MultiPolygon (holes allowed), m.
-        tile: cut large regions into tiles first (much faster; see the module docstring).
+        tile: cut large regions into tiles first (see the module docstring); off by default
+            because on this machine the cutting costs about what it saves.
 
     Raises:
         TriangulationError: ``free`` is not polygonal or is invalid. An empty region gives an
@@ -151,7 +152,11 @@ def triangulate(free: shapely.Geometry, tile: bool = True) -> Triangulation:
     scale = max(1e-12, float(np.ptp(rings.reshape(-1, 2), axis=0).max()))
     keep = area > 1e-12 * scale * scale
     rings, area = rings[keep], area[keep]
-    points, inv = np.unique(rings.reshape(-1, 2), axis=0, return_inverse=True)
+    # Shared corners come out of GEOS bit-identical: dedupe them as complex numbers (a 1-D sort,
+    # ten times faster than np.unique over rows).
+    flat = np.ascontiguousarray(rings.reshape(-1, 2)).view(np.complex128).ravel()
+    uniq, inv = np.unique(flat, return_inverse=True)
+    points = np.column_stack([uniq.real, uniq.imag])
     tris = inv.reshape(-1, 3).astype(np.intp)
     nbr = _neighbors(tris, points.shape[0])
     return Triangulation(
