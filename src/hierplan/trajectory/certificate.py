@@ -67,6 +67,11 @@ def certify(
     if state is not None:
         s0 = piece_sets[0]
         slack0 = max(0.0, float(np.max(s0.A @ np.array([state.x, state.y]) - s0.b)))
+        if slack0 > 0.0:
+            # The OCP lets the first piece leave an edge the robot already touches for one
+            # control-point step (see FeasibleSetOCP.solve); allow exactly that much here.
+            kn = basis.knots
+            slack0 += (kn[basis.degree + 1] - kn[1]) / basis.degree * robot.max_wheel_speed
     for j, s in enumerate(piece_sets):
         allow = tol + (slack0 if j == 0 else 0.0)
         pts = cp[list(basis.support(j))]

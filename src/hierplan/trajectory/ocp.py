@@ -205,11 +205,16 @@ class _Structure:
         cr = d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]
         v3 = v2**1.5
         s3, s2 = 1.0 / umax**3, 1.0 / umax**2
+        # At t = 0 the true limits: with continuity the start is fixed by the previous plan,
+        # which the certificate checked against the true limits, not the tightened ones.
+        hv, lv = np.full(len(tc), hi), np.full(len(tc), lo)
+        hv[0], lv[0] = umax, umin
+        hi_c, lo_c = ca.DM(hv), ca.DM(lv)
         g: list[Any] = [
-            (v3 + 0.5 * L * cr - hi * v2) * s3,  # right wheel <= max
-            (lo * v2 - v3 - 0.5 * L * cr) * s3,  # right wheel >= min
-            (v3 - 0.5 * L * cr - hi * v2) * s3,  # left wheel <= max
-            (lo * v2 - v3 + 0.5 * L * cr) * s3,  # left wheel >= min
+            (v3 + 0.5 * L * cr - hi_c * v2) * s3,  # right wheel <= max
+            (lo_c * v2 - v3 - 0.5 * L * cr) * s3,  # right wheel >= min
+            (v3 - 0.5 * L * cr - hi_c * v2) * s3,  # left wheel <= max
+            (lo_c * v2 - v3 + 0.5 * L * cr) * s3,  # left wheel >= min
             (vmin**2 - v2) * s2,  # minimum forward speed
         ]
         for j in range(N):
@@ -240,6 +245,9 @@ class _Structure:
         self.duals: tuple[FloatArray, FloatArray] | None = None
         self.n, self.N, self.n_ineq, self.ng = n, N, n_ineq, int(G.shape[0])
         self.vmin, self.umax = vmin, umax
+        # Distance from P0 to P1 at full speed: S'(0) = d (P1 - P0) / (t_{d+1} - t_1).
+        kn = basis.knots
+        self.step1 = (kn[basis.degree + 1] - kn[1]) / basis.degree * umax
 
 
 #: Solver return codes whose point is used if (and only if) it passes the certificate.
@@ -365,6 +373,7 @@ class FeasibleSetOCP:
         st = self.structure(max(len(s.b) for s in piece_sets))
         m = st.m
         p0 = np.array([state.x, state.y])
+        h = np.array([math.cos(state.theta), math.sin(state.theta)])
         A = np.zeros((st.N * m, 2))
         b = np.ones(st.N * m)  # padding rows read 0 <= 1
         for j, s in enumerate(piece_sets):
@@ -372,11 +381,14 @@ class FeasibleSetOCP:
             A[j * m : j * m + k] = s.A
             bj = s.b - cfg.set_margin
             if j == 0:
-                # The robot may sit a hair outside its set (integration, noise): let the first
-                # piece start where the robot is instead of declaring the problem infeasible.
-                bj = np.maximum(bj, s.A @ p0 + 1e-6)
+                # The robot may sit on or a hair outside its set (integration, noise): on the
+                # edges it touches, let the first piece start where the robot is and leave it
+                # along its heading for one control-point step, instead of declaring the
+                # problem infeasible.
+                ap = s.A @ p0
+                touch = ap > bj
+                bj = np.where(touch, ap + np.maximum(s.A @ h, 0.0) * st.step1 + 1e-6, bj)
             b[j * m : j * m + k] = bj
-        h = np.array([math.cos(state.theta), math.sin(state.theta)])
         acc = np.zeros(2) if state.accel is None else np.asarray(state.accel, dtype=np.float64)
         p = np.concatenate([p0, h, tgt, acc, A.T.ravel(), b])
         lbg = np.full(st.ng, -np.inf)

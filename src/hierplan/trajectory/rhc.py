@@ -132,14 +132,18 @@ def clamp_wheels(u_left: float, u_right: float, robot: Robot) -> tuple[float, fl
 def assign_sets(
     control_points: FloatArray, support: Sequence[range], sets: Sequence[ConvexPolygon], first: int
 ) -> list[int]:
-    """Monotone piece -> set indices from a guess: piece ``j`` moves on to the next set(s) when
-    all of its control points (``support[j]``) are inside (to 1 mm)."""
+    """Monotone piece -> set indices from a guess: piece ``j`` moves on to the furthest later
+    set that holds all of its control points (``support[j]``, to 1 mm)."""
     out: list[int] = []
     k = first
     for sup in support:
         pts = control_points[list(sup)]
-        while k + 1 < len(sets) and all(sets[k + 1].contains(p, tol=1e-3) for p in pts):
-            k += 1
+        # The furthest later set holding the whole piece: consecutive pieces only need their
+        # shared control points in both sets, so thin sliver sets in between may be skipped.
+        for k2 in range(len(sets) - 1, k, -1):
+            if all(sets[k2].contains(p, tol=1e-3) for p in pts):
+                k = k2
+                break
         out.append(k)
     return out
 
@@ -251,17 +255,15 @@ class RecedingHorizonPlanner:
             self._stop = (t, t - self.trajectory.start_time)
 
     def _current_set(self, p: FloatArray) -> int:
-        inside = [k for k in range(self.progress, len(self.sets)) if self.sets[k].contains(p, 1e-3)]
-        if inside:
-            # The furthest set in order containing the robot, without skipping a gap.
-            k = inside[0]
-            while k + 1 < len(self.sets) and self.sets[k + 1].contains(p, 1e-3):
-                k += 1
-            return k
-        earlier = [k for k in range(len(self.sets)) if self.sets[k].contains(p, 1e-3)]
-        if earlier:
-            return max(earlier)
+        # The furthest set (at or after the progress so far) that holds the robot clearly
+        # inside (a robot on a set's edge would start the plan on that edge); else the
+        # furthest that holds it at all; else the set it is least outside of.
+        clear = 3.0 * self.config.ocp.set_margin
         margins = [s.margin(p) for s in self.sets]
+        for need in (clear, -1e-3):
+            ks = [k for k in range(self.progress, len(self.sets)) if margins[k] >= need]
+            if ks:
+                return max(ks)
         return int(np.argmax(margins))
 
     def _report(
@@ -322,10 +324,13 @@ class RecedingHorizonPlanner:
         wp = self.waypoints[self.waypoint_index]
         target = wp
         last = assign[-1]
-        if not self.sets[last].contains(wp, 1e-3) and last + 1 < len(self.sets):
-            pulled = _overlap_target(self.sets[last], self.sets[last + 1], wp)
-            if pulled is not None:
-                target = pulled
+        if not self.sets[last].contains(wp, 1e-3):
+            # Pull the end of the plan into the overlap with the furthest later set it meets.
+            for k2 in range(len(self.sets) - 1, last, -1):
+                pulled = _overlap_target(self.sets[last], self.sets[k2], wp)
+                if pulled is not None:
+                    target = pulled
+                    break
         piece_sets = [self.sets[k] for k in assign]
 
         attempts: list[tuple[InitialState, FloatArray, bool]] = []

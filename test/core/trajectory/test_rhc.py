@@ -1,0 +1,125 @@
+"""Receding horizon: clamping, no plan, failed solves -> fallback then controlled stop, goal."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from hierplan.kinematics import Pose2D, step
+from hierplan.trajectory import (
+    PlanInputError,
+    PlannerState,
+    RecedingHorizonPlanner,
+    RHCConfig,
+    clamp_wheels,
+    min_clearance,
+    simulate,
+)
+from hierplan.world import Robot
+from test.core.trajectory.worlds import L_SETS, L_WAYPOINTS, box, l_world
+
+ROBOT = Robot()
+
+
+@given(st.floats(allow_nan=True, allow_infinity=True), st.floats(allow_nan=True))
+@settings(max_examples=200)
+def test_clamped_commands_are_always_within_the_limits(ul: float, ur: float) -> None:
+    for robot in (ROBOT, Robot(min_wheel_speed=0.02)):
+        cl, cr = clamp_wheels(ul, ur, robot)
+        if (cl, cr) != (0.0, 0.0):
+            assert robot.min_wheel_speed <= cl <= robot.max_wheel_speed
+            assert robot.min_wheel_speed <= cr <= robot.max_wheel_speed
+
+
+def test_clamp_examples() -> None:
+    assert clamp_wheels(float("nan"), 0.1, ROBOT) == (0.0, 0.0)
+    assert clamp_wheels(-0.3, 0.9, ROBOT) == (0.0, ROBOT.max_wheel_speed)
+    assert clamp_wheels(0.05, 0.06, ROBOT) == (0.05, 0.06)
+
+
+def test_no_plan_means_zero_wheels() -> None:
+    rhc = RecedingHorizonPlanner(ROBOT)
+    rep = rhc.step(0.0, (0.3, 0.3, 0.0))
+    assert rep.state is PlannerState.NO_PLAN
+    assert rhc.command(0.0) == (0.0, 0.0)
+
+
+def test_bad_plan_and_pose_are_refused() -> None:
+    rhc = RecedingHorizonPlanner(ROBOT)
+    with pytest.raises(PlanInputError, match="no feasible sets"):
+        rhc.set_plan([], L_WAYPOINTS)
+    with pytest.raises(PlanInputError, match="at least 2 waypoints"):
+        rhc.set_plan(L_SETS, [[0.3, 0.3]])
+    rhc.set_plan(L_SETS, L_WAYPOINTS)
+    with pytest.raises(PlanInputError, match="finite"):
+        rhc.step(0.0, (float("nan"), 0.3, 0.0))
+    with pytest.raises(PlanInputError, match="period"):
+        RecedingHorizonPlanner(ROBOT, RHCConfig(period=0.0))
+
+
+def test_failed_solves_follow_the_last_plan_then_stop_in_a_controlled_way() -> None:
+    cfg = RHCConfig()
+    rhc = RecedingHorizonPlanner(ROBOT, cfg)
+    rhc.set_plan(L_SETS, L_WAYPOINTS)
+    pose = Pose2D(0.3, 0.3, 0.0)
+    rep = rhc.step(0.0, (pose.x, pose.y, pose.theta))
+    assert rep.state is PlannerState.OK
+    # Replace the plan by sets the robot cannot be in: every later solve is infeasible.
+    far = box(3.0, 3.4, 3.0, 3.4)
+    rhc.set_plan([far, box(3.2, 3.6, 3.0, 3.4)], [[3.1, 3.1], [3.5, 3.3]])
+    states = []
+    cmds = []
+    t = 0.0
+    for k in range(1, 80):
+        for i in range(5):
+            ts = t + 0.02 * i
+            ul, ur = rhc.command(ts)
+            cmds.append((ul, ur))
+            pose = step(pose, ul, ur, ROBOT.wheel_separation, 0.02)
+        t = 0.1 * k
+        rep = rhc.step(t, (pose.x, pose.y, pose.theta))
+        states.append(rep.state)
+        assert "solve failed" in rep.message
+    # First it keeps following the certified trajectory, then it stops.
+    assert states[0] is PlannerState.FALLBACK
+    assert PlannerState.STOPPING in states
+    assert states.index(PlannerState.STOPPING) > 5
+    c = np.array(cmds)
+    assert np.all((c >= ROBOT.min_wheel_speed) & (c <= ROBOT.max_wheel_speed))
+    assert rhc.command(t) == (0.0, 0.0)
+    # The stop was gradual: the speed fell over several command periods, not in one jump.
+    v = c.mean(axis=1)
+    drops = np.diff(v)
+    assert drops.min() > -0.5 * ROBOT.max_wheel_speed
+    # ... and it never left the original corridor's sets while doing so.
+    assert L_SETS[0].contains((pose.x, pose.y), tol=5e-3) or L_SETS[1].contains(
+        (pose.x, pose.y), tol=5e-3
+    )
+
+
+def test_first_solve_failing_means_no_motion() -> None:
+    rhc = RecedingHorizonPlanner(ROBOT)
+    rhc.set_plan([box(3.0, 3.4, 3.0, 3.4)], [[3.1, 3.1], [3.3, 3.3]])
+    rep = rhc.step(0.0, (0.3, 0.3, 0.0))
+    assert rep.state is PlannerState.STOPPING
+    assert rhc.command(0.05) == (0.0, 0.0)
+
+
+@pytest.mark.parametrize("theta", [0.0, math.pi])
+def test_closed_loop_on_the_l_corridor_reaches_the_goal(theta: float) -> None:
+    world = l_world(theta)
+    res = simulate(world, L_SETS, [(0.3, 0.3), *L_WAYPOINTS[1:]])
+    assert res.reached_goal, res.message
+    xy = np.array([(s.x, s.y) for s in res.samples])
+    assert min_clearance(world, xy) >= world.robot.radius
+    gaps = np.diff([s.t for s in res.samples])
+    assert gaps.max() <= 0.05 + 1e-9
+    u = np.array([(s.u_left, s.u_right) for s in res.samples])
+    assert u.min() >= 0.0
+    assert u.max() <= world.robot.max_wheel_speed
+    end = res.samples[-1]
+    assert math.hypot(end.x - 1.75, end.y - 1.8) < 0.1
