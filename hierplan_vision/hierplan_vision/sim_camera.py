@@ -18,8 +18,14 @@ from typing import Any
 
 import numpy as np
 from geometry_msgs.msg import PoseStamped
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    SetParametersResult,
+)
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from sensor_msgs.msg import Image
 
 from hierplan.errors import HierplanError
@@ -79,6 +85,7 @@ class SimCamera(Node):
         )
         self.declare_parameter("frame_id", "camera", ro("frame id of the images"))
 
+        self.add_on_set_parameters_callback(self._on_set_parameters)
         self._status = StatusPublisher(self)
         p = self.get_parameter
         world = load_world(p("world_file").value)
@@ -108,6 +115,14 @@ class SimCamera(Node):
         )
         w, h = cal.image_size
         self.get_logger().info(f"rendering {world.name} at {w} x {h}, {p('rate').value} Hz")
+
+    def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
+        # Every parameter is read-only (declared so; the descriptors carry the ranges); the
+        # width and height must be even for some video consumers, but any size works here.
+        for prm in params:
+            if prm.name in ("width", "height") and int(prm.value) < 16:
+                return SetParametersResult(successful=False, reason=f"{prm.name} must be >= 16")
+        return SetParametersResult(successful=True)
 
     def _on_pose(self, msg: PoseStamped) -> None:
         x, y, th = pose_to_xytheta(msg)

@@ -77,6 +77,27 @@ def test_closed_loop_pose_and_obstacles(graph: Graph, probe: Probe) -> None:
     probe.spin_until(lambda: len(obstacles) > n, 10.0, "a periodic obstacle republish")
     assert sorted(o.id for o in obstacles[-1].obstacles) == ids
     assert loc.running
+    # A ground truth that is not finite is refused by the camera, which says so.
+    bad = pose_stamped(math.nan, 0.5, 0.0, probe.node.get_clock().now().to_msg())
+    gt.publish(bad)
+    probe.spin_until(
+        lambda: any(
+            m.node.endswith("sim_camera") and m.code == PlannerStatus.INVALID_INPUT for m in status
+        ),
+        10.0,
+        "INVALID_INPUT from sim_camera",
+    )
+
+
+def test_sim_camera_with_a_bad_world_exits_with_a_message(graph: Graph) -> None:
+    cam = graph.start_node("sim_camera", "hierplan_vision", "sim_camera",
+                           params={"world_file": "no_such_world"})  # fmt: skip
+    deadline = time.monotonic() + 30.0
+    while cam.running and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert not cam.running
+    assert cam.proc.returncode == 2
+    assert "no_such_world" in cam.log()
 
 
 def test_localiser_statuses_without_and_with_bad_images(graph: Graph, probe: Probe) -> None:

@@ -2,11 +2,14 @@
 
 A pixel is dark when its brightness (max of B, G, R) is below ``dark_ratio`` times the local
 floor brightness, estimated as a dilated (max-filtered) low-resolution copy of the image: the
-test is therefore independent of uneven lighting, and with the default ratio (about the midpoint
-between the floor and a near-black obstacle) the mask edge sits on the true edge under blur.
+test is therefore independent of uneven lighting. The default ratio 0.5 is a little below the
+midpoint between the floor and a near-black obstacle (about 0.56) because the max filter picks
+the floor's noise peaks, biasing the floor estimate up; with it the mask edge sits on the true
+edge under blur (tuned on rendered frames, see bench/bench_vision.py).
 The robot's grey top and its coloured discs are much brighter than that and never count.
 Each outer contour larger than ``min_area`` becomes its convex hull, simplified with
-Douglas-Peucker, pushed out by half a pixel (contours run through boundary pixel *centres*) and
+Douglas-Peucker, pushed out by ``edge_offset_px`` (0.3 px: the contour runs through boundary
+pixel *centres*, up to half a pixel inside the edge; the hull touches the outermost ones) and
 mapped to the floor through the calibration.
 """
 
@@ -88,10 +91,10 @@ class ObstacleDetector:
     def __init__(
         self,
         calibration: Calibration,
-        dark_ratio: float = 0.56,
+        dark_ratio: float = 0.5,
         min_area: float = 0.002,
         simplify_px: float = 0.6,
-        edge_offset_px: float = 0.5,
+        edge_offset_px: float = 0.3,
         floor_cell: int = 8,
     ) -> None:
         if not 0 < dark_ratio < 1:
