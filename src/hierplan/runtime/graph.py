@@ -132,9 +132,14 @@ def scenario_graph(cfg: GraphConfig, root: Path | None = None) -> list[NodeSpec]
         "global_planner": {
             "world_file": world_arg,
             "mode": "unknown" if cfg.unknown else "known",
+            "robot_radius": r.radius,
         },
         "rhc_planner": {"world_file": world_arg},
     }
+    if cfg.unknown and world.unknown is not None:
+        # The grid of the paper's unknown-map experiment: cells of field width / grid columns.
+        params["global_planner"]["grid_resolution"] = world.width / world.unknown.grid_cells[0]
+        params["global_planner"]["sensor_horizon"] = int(world.unknown.sensor_horizon)
     specs = []
     for name, (package, executable) in NODE_PACKAGES.items():
         p = params[name]
