@@ -7,7 +7,9 @@ from setuptools import find_packages, setup
 PACKAGE = "hierplan_global"
 
 # Executables, as `ros2 run hierplan_global <name>`: name -> module:function.
-NODES: dict[str, str] = {}
+NODES: dict[str, str] = {
+    "global_planner": "hierplan_global.global_planner:main",
+}
 
 setup(
     name=PACKAGE,

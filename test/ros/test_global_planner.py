@@ -1,0 +1,225 @@
+"""The global_planner node over real DDS: plans, replan triggers, bad input, unknown mode."""
+
+from __future__ import annotations
+
+import itertools
+import time
+from typing import Any
+
+import numpy as np
+import pytest
+import shapely
+
+from test.harness import Graph, NodeProcess, Probe
+
+pytestmark = pytest.mark.ros
+
+START = (0.25, 0.25)
+GOAL = (3.4, 2.19)
+
+
+def _msgs() -> Any:
+    from geometry_msgs.msg import PoseStamped
+    from nav_msgs.msg import Path
+    from visualization_msgs.msg import MarkerArray
+
+    from hierplan_msgs.msg import FeasibleSetArray, ObstacleArray, PlannerStatus
+
+    return FeasibleSetArray, Path, MarkerArray, PlannerStatus, PoseStamped, ObstacleArray
+
+
+def _subscribe(probe: Probe) -> tuple[list[Any], list[Any], list[Any], list[Any]]:
+    from hierplan.ros.qos import LATCHED, STATUS
+
+    fsa, path, markers, status, _, _ = _msgs()
+    return (
+        probe.subscribe("/feasible_sets", fsa, LATCHED),
+        probe.subscribe("/global_path", path, LATCHED),
+        probe.subscribe("/feasible_set_markers", markers, LATCHED),
+        probe.subscribe("/planner_status", status, STATUS),
+    )
+
+
+def _wait(probe: Probe, node: NodeProcess, cond: Any, what: str, timeout: float = 20.0) -> None:
+    probe.spin_until(lambda: cond() or not node.running, timeout, what)
+    assert node.running, f"global_planner died:\n{node.log()}"
+    assert cond(), what
+
+
+def _spin_for(probe: Probe, seconds: float) -> None:
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        probe.executor.spin_once(timeout_sec=0.05)
+
+
+def _xy(points: Any) -> np.ndarray:
+    return np.array([[p.x, p.y] for p in points])
+
+
+def _check_plan(msg: Any, start: tuple[float, float], goal: tuple[float, float]) -> None:
+    fsa = _msgs()[0]
+    assert msg.header.frame_id == "map"
+    assert msg.status == fsa.STATUS_OK
+    assert msg.sets
+    wp = _xy(msg.waypoints)
+    assert np.allclose(wp[0], start, atol=1e-6)
+    assert np.allclose(wp[-1], goal, atol=1e-6)
+    polys = []
+    for i, s in enumerate(msg.sets):
+        v = _xy(s.vertices)
+        a = np.asarray(s.a).reshape(-1, 2)
+        b = np.asarray(s.b)
+        assert s.id == i
+        assert a.shape[0] == b.shape[0] == v.shape[0]
+        # A x <= b at every vertex (vertices are float32 Point32 in the message).
+        assert np.all(a @ v.T <= b[:, None] + 1e-6)
+        polys.append(shapely.Polygon(v))
+    for p, q in itertools.pairwise(polys):
+        assert shapely.area(shapely.intersection(p, q)) > 0.0
+    union = shapely.buffer(shapely.union_all(polys), 1e-6)
+    assert union.covers(shapely.LineString(wp))
+
+
+def _pose(probe: Probe, pub: Any, x: float, y: float) -> None:
+    from hierplan.ros.convert import pose_stamped
+
+    pub.publish(pose_stamped(x, y, 0.0, probe.node.get_clock().now().to_msg()))
+
+
+def _polygon(vertices: list[tuple[float, float]], pid: int) -> Any:
+    from geometry_msgs.msg import Point32
+
+    from hierplan_msgs.msg import ConvexPolygon
+
+    return ConvexPolygon(id=pid, vertices=[Point32(x=x, y=y, z=0.0) for x, y in vertices])
+
+
+def test_static_map_plans_replans_only_when_needed_and_survives_bad_input(
+    graph: Graph, probe: Probe
+) -> None:
+    from hierplan.ros.qos import LATCHED, POSE
+
+    fsa, _, _, status_t, pose_t, obstacles_t = _msgs()
+    sets, paths, markers, status = _subscribe(probe)
+    pose_pub = probe.node.create_publisher(pose_t, "/robot_pose", POSE)
+    goal_pub = probe.node.create_publisher(pose_t, "/goal_pose", LATCHED)
+    obs_pub = probe.node.create_publisher(obstacles_t, "/obstacles", LATCHED)
+    node = graph.start_node(
+        "global_planner",
+        "hierplan_global",
+        "global_planner",
+        params={"world_file": "paper_known", "min_replan_interval": 0.0},
+    )
+    _wait(probe, node, lambda: sets and paths and markers, "the first plan")
+    first = sets[-1]
+    _check_plan(first, START, GOAL)
+    assert first.planner == "known/funnel"
+    assert paths[-1].header.frame_id == "map"
+    assert len(paths[-1].poses) == len(first.waypoints)
+    assert len(markers[-1].markers) == 1 + len(first.sets) + 1  # clear, sets, path
+    _wait(probe, node, lambda: status and status[-1].code == status_t.OK, "status OK")
+
+    # Poses inside the corridor do not replan.
+    wp = _xy(first.waypoints)
+    inside = 0.5 * (wp[0] + wp[1])
+    for _ in range(10):
+        _pose(probe, pose_pub, *inside)
+        _spin_for(probe, 0.1)
+    _spin_for(probe, 0.5)
+    assert sets[-1].plan_id == first.plan_id
+
+    # Leaving the corridor replans from where the robot is.
+    away = (3.4, 0.25)
+    _pose(probe, pose_pub, *away)
+    _wait(probe, node, lambda: sets[-1].plan_id > first.plan_id, "a replan off the corridor")
+    _check_plan(sets[-1], away, GOAL)
+
+    # A new goal replans to it.
+    from hierplan.ros.convert import pose_stamped
+
+    goal = (0.4, 2.2)
+    before = sets[-1].plan_id
+    goal_pub.publish(pose_stamped(*goal, 0.0, probe.node.get_clock().now().to_msg()))
+    _wait(probe, node, lambda: sets[-1].plan_id > before, "a replan to the new goal")
+    _check_plan(sets[-1], away, goal)
+    valid = sets[-1].plan_id
+
+    # A non-convex obstacle: INVALID_INPUT, the plan stays.
+    bad = obstacles_t()
+    bad.header.frame_id = "map"
+    bad.obstacles = [_polygon([(1.0, 1.0), (2.0, 1.0), (1.2, 1.2), (1.0, 2.0)], 5)]
+    obs_pub.publish(bad)
+    _wait(
+        probe,
+        node,
+        lambda: status[-1].code == status_t.INVALID_INPUT and "obstacles[0]" in status[-1].message,
+        "INVALID_INPUT for a non-convex obstacle",
+    )
+    # A goal inside an obstacle: INVALID_INPUT naming the goal, the plan stays.
+    goal_pub.publish(pose_stamped(1.9, 1.45, 0.0, probe.node.get_clock().now().to_msg()))
+    _wait(
+        probe,
+        node,
+        lambda: status[-1].code == status_t.INVALID_INPUT and "goal" in status[-1].message,
+        "INVALID_INPUT for a goal in an obstacle",
+    )
+    # A goal in the wrong frame is refused too.
+    wrong = pose_stamped(1.0, 1.0, 0.0, probe.node.get_clock().now().to_msg(), "odom")
+    goal_pub.publish(wrong)
+    _wait(probe, node, lambda: "frame 'odom'" in status[-1].message, "frame refused")
+    _spin_for(probe, 0.3)
+    assert sets[-1].plan_id == valid
+
+    # Valid obstacles that wall the robot in: an explicit UNREACHABLE plan (no sets).
+    goal_pub.publish(pose_stamped(*goal, 0.0, probe.node.get_clock().now().to_msg()))
+    wall = obstacles_t()
+    wall.header.frame_id = "map"
+    wall.obstacles = [_polygon([(2.9, 0.0), (3.0, 0.0), (3.0, 2.4), (2.9, 2.4)], 9)]
+    obs_pub.publish(wall)
+    _wait(
+        probe,
+        node,
+        lambda: sets[-1].status == fsa.STATUS_UNREACHABLE,
+        "an UNREACHABLE feasible-set message",
+    )
+    assert sets[-1].sets == []
+    _wait(probe, node, lambda: status[-1].code == status_t.UNREACHABLE, "status UNREACHABLE")
+
+
+def test_without_pose_or_goal_it_reports_and_waits(graph: Graph, probe: Probe) -> None:
+    _, _, _, status_t, _, _ = _msgs()
+    _, _, _, status = _subscribe(probe)
+    node = graph.start_node("global_planner", "hierplan_global", "global_planner")
+    _wait(probe, node, lambda: status and status[-1].code == status_t.NO_POSE, "NO_POSE")
+
+
+def test_a_bad_world_file_is_reported_not_fatal(graph: Graph, probe: Probe) -> None:
+    _, _, _, status_t, _, _ = _msgs()
+    _, _, _, status = _subscribe(probe)
+    node = graph.start_node(
+        "global_planner",
+        "hierplan_global",
+        "global_planner",
+        params={"world_file": "/no/such.yaml"},
+    )
+    _wait(
+        probe,
+        node,
+        lambda: any(s.code == status_t.INVALID_INPUT and "world_file" in s.message for s in status),
+        "INVALID_INPUT for the world file",
+    )
+
+
+def test_unknown_mode_plans_through_the_registry(graph: Graph, probe: Probe) -> None:
+    sets, _, _, _ = _subscribe(probe)
+    node = graph.start_node(
+        "global_planner",
+        "hierplan_global",
+        "global_planner",
+        params={"world_file": "paper_known", "mode": "unknown", "sensor_horizon": 10},
+    )
+    _wait(probe, node, lambda: bool(sets), "a plan from the unknown-map planner", 30.0)
+    msg = sets[-1]
+    assert msg.planner.startswith("unknown/")
+    assert msg.sets
+    assert np.allclose(_xy(msg.waypoints)[0], START, atol=1e-6)
