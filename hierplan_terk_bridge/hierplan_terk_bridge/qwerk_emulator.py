@@ -36,6 +36,7 @@ from rcl_interfaces.msg import (
     ParameterDescriptor,
     SetParametersResult,
 )
+from rclpy.exceptions import InvalidParameterValueException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
@@ -284,7 +285,7 @@ class QwerkEmulator(Node):
 def _factory() -> QwerkEmulator:
     try:
         return QwerkEmulator()
-    except HierplanError as exc:
+    except (HierplanError, InvalidParameterValueException) as exc:
         # A bad world file or a busy port: say so plainly and exit non-zero.
         import rclpy.logging
 

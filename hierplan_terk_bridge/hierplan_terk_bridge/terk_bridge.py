@@ -34,6 +34,7 @@ from rcl_interfaces.msg import (
     SetParametersResult,
 )
 from rclpy.duration import Duration
+from rclpy.exceptions import InvalidParameterValueException
 from rclpy.lifecycle import Node, State, TransitionCallbackReturn
 from rclpy.parameter import Parameter
 
@@ -64,6 +65,9 @@ from hierplan_msgs.msg import PlannerStatus, WheelSpeeds
 __all__ = ["TerkBridge", "main"]
 
 _ROBOT = Robot()
+#: Parameters that take effect immediately (the rest at the next configure).
+_LIVE_PARAMS = ("command_timeout", "reconnect_initial", "reconnect_max")
+#: Parameters that make up the DriveConfig (take effect immediately, validated together).
 _DRIVE_PARAMS = (
     "wheel_radius",
     "ticks_per_revolution",
@@ -198,6 +202,8 @@ class TerkBridge(Node):
         )
         self._lock = threading.Lock()
         self._config = self._drive_config({})
+        # Live-tunable values, cached so the worker never calls into rclpy under self._lock.
+        self._tunables = {n: float(self.get_parameter(n).value) for n in _LIVE_PARAMS}
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
         self._status = StatusPublisher(self)
@@ -253,17 +259,21 @@ class TerkBridge(Node):
                     raise TerkConfigError(
                         f"{name}: must be a finite number > 0, got {changes[name]!r}"
                     )
-            proxy_string(
-                changes.get("host", self.get_parameter("host").value),
-                changes.get("port", self.get_parameter("port").value),
-                changes.get("identity", self.get_parameter("identity").value),
-                changes.get("timeout", self.get_parameter("timeout").value),
-            )
+            if {"host", "port", "identity", "timeout"} & changes.keys():
+                proxy_string(
+                    changes.get("host", self.get_parameter("host").value),
+                    changes.get("port", self.get_parameter("port").value),
+                    changes.get("identity", self.get_parameter("identity").value),
+                    changes.get("timeout", self.get_parameter("timeout").value),
+                )
             config = self._drive_config(changes)
         except TerkError as exc:
             return SetParametersResult(successful=False, reason=str(exc))
         with self._lock:
             self._config = config
+            for name in _LIVE_PARAMS:
+                if name in changes:
+                    self._tunables[name] = float(changes[name])
         return SetParametersResult(successful=True)
 
     # ----- lifecycle ----------------------------------------------------------------------------
@@ -382,7 +392,7 @@ class TerkBridge(Node):
                 return off_command(self._config)
             if not self._active:
                 return None
-            timeout = Duration(seconds=self.get_parameter("command_timeout").value)
+            timeout = Duration(seconds=self._tunables["command_timeout"])
             stale = self._speeds is None or self.get_clock().now() - self._fresh_at > timeout
             if not stale:
                 assert self._speeds is not None
@@ -411,7 +421,7 @@ class TerkBridge(Node):
     def _run(self) -> None:
         """Connect (with backoff), then send the current command on every wake-up."""
         connected = False
-        backoff = self.get_parameter("reconnect_initial").value
+        backoff = self._tunables["reconnect_initial"]
         last_call = 0.0
         while not self._stop.is_set():
             client = self._client
@@ -424,10 +434,10 @@ class TerkBridge(Node):
                     self._failures += 1
                     self._set_link("disconnected", str(exc))
                     self._stop.wait(backoff)
-                    backoff = min(2.0 * backoff, self.get_parameter("reconnect_max").value)
+                    backoff = min(2.0 * backoff, self._tunables["reconnect_max"])
                     continue
                 connected = True
-                backoff = self.get_parameter("reconnect_initial").value
+                backoff = self._tunables["reconnect_initial"]
                 self._set_link("connected", "")
                 last_call = time.monotonic()
             self._wake.wait(timeout=1.0)
@@ -494,6 +504,17 @@ class TerkBridge(Node):
             self._diag_pub.publish(msg)
 
 
+def _factory() -> TerkBridge:
+    try:
+        return TerkBridge()
+    except (TerkError, InvalidParameterValueException) as exc:
+        # A bad drive parameter: say which and exit non-zero instead of a traceback.
+        import rclpy.logging
+
+        rclpy.logging.get_logger("terk_bridge").fatal(f"bad parameter: {exc}")
+        raise SystemExit(2) from exc
+
+
 def main(args: list[str] | None = None) -> None:
     """Entry point of ``ros2 run hierplan_terk_bridge terk_bridge``."""
-    run_node(TerkBridge, args)
+    run_node(_factory, args)

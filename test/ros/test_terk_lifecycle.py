@@ -1,0 +1,164 @@
+"""terk_bridge's lifecycle (driven over its lifecycle services), bad parameters, and the
+emulator's refusal of out-of-range commands -- real DDS and real Ice on loopback."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from hierplan.terk import MotorClient, MotorCommandData, MotorMode
+from test.harness import Graph, Probe
+from test.ros.test_terk import (
+    MAX_TICKS,
+    Driver,
+    free_port,
+    read_log,
+    speed_entries,
+    start_bridge,
+    start_emulator,
+    status_codes,
+)
+
+pytestmark = pytest.mark.ros
+
+
+def _change_state(probe: Probe, client: Any, transition: int) -> bool:
+    from lifecycle_msgs.srv import ChangeState
+
+    req = ChangeState.Request()
+    req.transition.id = transition
+    future = client.call_async(req)
+    probe.spin_until(future.done, 20.0, f"lifecycle transition {transition}")
+    return bool(future.result().success)
+
+
+def test_lifecycle_configure_connects_activate_drives_deactivate_stops(
+    graph: Graph, probe: Probe, tmp_path: Path
+) -> None:
+    from diagnostic_msgs.msg import DiagnosticArray
+    from lifecycle_msgs.msg import Transition
+    from lifecycle_msgs.srv import ChangeState
+
+    port = free_port()
+    _, log = start_emulator(graph, tmp_path, port)
+    start_bridge(graph, port, autostart=False)
+    diags = probe.subscribe("/diagnostics", DiagnosticArray, 10)
+    client = probe.node.create_client(ChangeState, "/terk_bridge/change_state")
+    probe.spin_until(client.service_is_ready, 30.0, "the bridge's lifecycle service")
+    drv = Driver(probe)
+    drv.wait_for_bridge()
+
+    def state() -> str:
+        if not diags:
+            return ""
+        return str(next(kv.value for kv in diags[-1].status[0].values if kv.key == "state"))
+
+    # Unconfigured: no connection, nothing sent.
+    drv.drive(0.1, 0.1, 0.5)
+    assert read_log(log) == []
+    # Configured: connected, but inactive -- still nothing driven.
+    assert _change_state(probe, client, Transition.TRANSITION_CONFIGURE)
+    probe.spin_until(lambda: state() == "connected", 15.0, "diagnostics: connected")
+    drv.drive(0.1, 0.1, 0.5)
+    assert speed_entries(read_log(log)) == []
+    # Active: driving.
+    assert _change_state(probe, client, Transition.TRANSITION_ACTIVATE)
+    drv.drive(0.1, 0.1, 0.5)
+    assert speed_entries(read_log(log)), "active bridge sends speed commands"
+    # Deactivated: MotorOff, and wheel_speeds are ignored from then on.
+    assert _change_state(probe, client, Transition.TRANSITION_DEACTIVATE)
+    drv.drive(0.1, 0.1, 0.5)
+    entries = read_log(log)
+    assert entries[-1]["off"]
+    n = len(speed_entries(entries))
+    drv.drive(0.1, 0.1, 0.3)
+    assert len(speed_entries(read_log(log))) == n
+    # Cleanup: MotorOff, communicator gone.
+    assert _change_state(probe, client, Transition.TRANSITION_CLEANUP)
+    probe.spin_until(lambda: state() == "unconfigured", 15.0, "diagnostics: unconfigured")
+    assert read_log(log)[-1]["off"]
+
+
+def test_bridge_refuses_bad_parameters(graph: Graph, probe: Probe, tmp_path: Path) -> None:
+    from hierplan.ros.qos import STATUS
+    from hierplan_msgs.msg import PlannerStatus
+
+    same_ports = graph.start_node(
+        "bad_ports", "hierplan_terk_bridge", "terk_bridge", params={"left_port": 1}
+    )
+    same_ports.proc.wait(timeout=30.0)
+    assert same_ports.proc.returncode == 2
+    assert "right_port: must differ from left_port" in same_ports.log()
+
+    status = probe.subscribe("planner_status", PlannerStatus, STATUS)
+    bad_host = start_bridge(graph, free_port(), host="no such host")
+    probe.spin_until(
+        lambda: PlannerStatus.INVALID_INPUT in status_codes(status, "terk_bridge"),
+        30.0,
+        "INVALID_INPUT for a bad host",
+    )
+    assert bad_host.running, "a failed configure leaves the node up (unconfigured)"
+    assert any("host" in m.message for m in status)
+
+    # Live parameter changes are validated too.
+    from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+    from rcl_interfaces.srv import SetParameters
+
+    client = probe.node.create_client(SetParameters, "/terk_bridge/set_parameters")
+    probe.spin_until(client.service_is_ready, 30.0, "the bridge's parameter service")
+
+    def set_param(name: str, value: ParameterValue) -> Any:
+        future = client.call_async(
+            SetParameters.Request(parameters=[Parameter(name=name, value=value)])
+        )
+        probe.spin_until(future.done, 20.0, f"set {name}")
+        return future.result().results[0]
+
+    nan = ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=float("nan"))
+    res = set_param("command_timeout", nan)
+    assert not res.successful
+    res = set_param(
+        "left_port", ParameterValue(type=ParameterType.PARAMETER_INTEGER, integer_value=1)
+    )
+    assert not res.successful
+    assert "right_port" in res.reason
+    ok = ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=0.5)
+    assert set_param("command_timeout", ok).successful
+
+
+def test_emulator_does_not_apply_out_of_range_commands(
+    graph: Graph, probe: Probe, tmp_path: Path
+) -> None:
+    """A raw Ice client (not the bridge) sends what the bridge never would."""
+    from hierplan.ros.qos import POSE, STATUS
+    from hierplan_msgs.msg import PlannerStatus, WheelSpeeds
+
+    port = free_port()
+    _, log = start_emulator(graph, tmp_path, port)
+    status = probe.subscribe("planner_status", PlannerStatus, STATUS)
+    wheels = probe.subscribe("applied_wheel_speeds", WheelSpeeds, POSE)
+    probe.spin_until(lambda: len(wheels) > 0, 30.0, "applied wheel speeds")
+    too_fast = MotorCommandData(
+        (True, True, False, False),
+        (MotorMode.SPEED,) * 4,
+        (0,) * 4,
+        (10 * MAX_TICKS, MAX_TICKS, 0, 0),
+        (16000,) * 4,
+    )
+    client = MotorClient(port=port, timeout=2.0)
+    try:
+        client.execute(too_fast)
+    finally:
+        client.close()
+    probe.spin_until(
+        lambda: PlannerStatus.INVALID_INPUT in status_codes(status, "emulator"),
+        15.0,
+        "INVALID_INPUT from the emulator",
+    )
+    entry = read_log(log)[-1]
+    assert "beyond the limit" in entry["problems"][0]
+    n = len(wheels)
+    probe.spin_until(lambda: len(wheels) > n + 30, 10.0, "more wheel speeds")
+    assert all(w.left == 0.0 and w.right == 0.0 for w in wheels), "the command was not applied"
