@@ -152,7 +152,15 @@ def main(argv: list[str]) -> None:
         for d, s in ((0.03, 0.05), (0.04, 0.06), (0.06, 0.08))
     }
 
-    print(f"Localiser core on 320 x 240 frames ({os.cpu_count()} CPUs, shared):\n")
+    # A fixed pure-Python workload, to compare this machine with others (a 2020s desktop
+    # core takes about 0.1-0.15 s).
+    c0 = time.process_time()
+    sum(range(10_000_000))
+    ref = time.process_time() - c0
+    print(
+        f"Localiser core on 320 x 240 frames ({os.cpu_count()} CPUs, shared; reference "
+        f"workload sum(range(1e7)) took {ref:.2f} s CPU):\n"
+    )
     print("| measure | frames/s (wall clock) | frames/s (CPU time) | target |")
     print("|---|---|---|---|")
     for name, (wall, cpu) in speeds.items():
@@ -189,7 +197,11 @@ def main(argv: list[str]) -> None:
     OUT.write_text(
         json.dumps(
             {
-                "machine": {"cpus": os.cpu_count(), "python": platform.python_version()},
+                "machine": {
+                    "cpus": os.cpu_count(),
+                    "python": platform.python_version(),
+                    "reference_sum_range_1e7_cpu_s": ref,
+                },
                 "fps_wall_cpu": {k: list(v) for k, v in speeds.items()},
                 "accuracy": acc,
                 "marker_sweep": sweep,

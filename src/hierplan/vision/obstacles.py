@@ -36,43 +36,65 @@ ImageU8 = NDArray[np.uint8]
 Channels = Sequence[Any]
 
 
-def _ring_index(
-    lengths: Sequence[int],
-) -> tuple[NDArray[np.intp], NDArray[np.intp], NDArray[np.intp]]:
-    """For polygons stored back to back: each vertex's next and previous index within its own
-    polygon, and the start index of every polygon."""
-    ln = np.asarray(lengths, dtype=np.intp)
-    starts = np.concatenate([[0], np.cumsum(ln)[:-1]]).astype(np.intp)
-    idx = np.arange(int(ln.sum()), dtype=np.intp)
-    start_of = np.repeat(starts, ln)
-    pos = idx - start_of
-    size = np.repeat(ln, ln)
-    nxt = start_of + (pos + 1) % size
-    prv = start_of + (pos - 1) % size
-    return nxt, prv, starts
+def _offset_convex(pts: Sequence[Sequence[float]], d: float) -> list[tuple[float, float]]:
+    """Move every edge of the convex polygon ``pts`` (either orientation, no repeated
+    vertices) outward by ``d`` (mitred corners). Plain floats: a polygon has only a handful of
+    vertices, for which numpy's per-call cost dominates."""
+    n = len(pts)
+    area2 = 0.0
+    for i in range(n):
+        x0, y0 = pts[i]
+        x1, y1 = pts[(i + 1) % n]
+        area2 += x0 * y1 - x1 * y0
+    # (e_y, -e_x) points outward for loops of positive signed area (in raw coordinates).
+    sign = 1.0 if area2 > 0 else -1.0
+    normals: list[tuple[float, float]] = []
+    for i in range(n):
+        x0, y0 = pts[i]
+        x1, y1 = pts[(i + 1) % n]
+        ex, ey = x1 - x0, y1 - y0
+        ln = math.hypot(ex, ey) or 1.0
+        normals.append((sign * ey / ln, -sign * ex / ln))
+    out: list[tuple[float, float]] = []
+    for i in range(n):
+        px, py = normals[i - 1]  # the edge ending at vertex i
+        cx, cy = normals[i]
+        k = d / max(1.0 + px * cx + py * cy, 0.3)  # cap the mitre of very sharp corners
+        out.append((pts[i][0] + k * (px + cx), pts[i][1] + k * (py + cy)))
+    return out
 
 
-def _offset_convex(pts: FloatArray, lengths: Sequence[int], d: float) -> FloatArray:
-    """Move every edge of the convex polygons stored back to back in ``pts`` (vertex counts
-    ``lengths``) outward by ``d`` (mitred corners), all polygons in one vectorised pass."""
-    if d == 0 or len(pts) == 0:
-        return pts
-    nxt, prv, starts = _ring_index(lengths)
-    e = pts[nxt] - pts
-    ln = np.sqrt((e * e).sum(axis=1))
-    ln[ln == 0] = 1.0
-    normal = np.empty_like(e)
-    normal[:, 0] = e[:, 1] / ln
-    normal[:, 1] = -e[:, 0] / ln
-    # (e_y, -e_x) points outward for loops of positive signed area (as computed from the raw
-    # coordinates); flip the normals of the others.
-    cross = pts[:, 0] * pts[nxt, 1] - pts[nxt, 0] * pts[:, 1]
-    area2 = np.add.reduceat(cross, starts)
-    sign = np.where(np.repeat(area2, np.asarray(lengths)) < 0, -1.0, 1.0)
-    normal *= sign[:, None]
-    prev = normal[prv]  # the edge ending at vertex i
-    denom = np.maximum(1.0 + (prev * normal).sum(axis=1), 0.3)  # cap very sharp mitres
-    return np.asarray(pts + (d / denom)[:, None] * (prev + normal), dtype=np.float64)
+def _to_polygon(world: list[tuple[float, float]]) -> tuple[ConvexPolygon, float] | None:
+    """A counter-clockwise :class:`ConvexPolygon` with its half-planes from the convex loop
+    ``world`` (either orientation) and its area, or ``None`` if degenerate."""
+    n = len(world)
+    area2 = 0.0
+    for i in range(n):
+        x0, y0 = world[i]
+        x1, y1 = world[(i + 1) % n]
+        area2 += x0 * y1 - x1 * y0
+    if abs(area2) <= 2e-6:
+        return None  # a sliver: not an obstacle
+    if area2 < 0:
+        world = world[::-1]
+    verts: list[tuple[float, float]] = []
+    rows: list[tuple[float, float]] = []
+    offs: list[float] = []
+    for i in range(n):
+        x0, y0 = world[i]
+        x1, y1 = world[(i + 1) % n]
+        ex, ey = x1 - x0, y1 - y0
+        ln = math.hypot(ex, ey)
+        if ln <= 1e-9:
+            continue  # a repeated vertex
+        ax, ay = ey / ln, -ex / ln
+        verts.append((x0, y0))
+        rows.append((ax, ay))
+        offs.append(ax * x0 + ay * y0)
+    if len(verts) < 3:
+        return None
+    poly = ConvexPolygon(vertices=np.array(verts), A=np.array(rows), b=np.array(offs))
+    return poly, abs(area2) / 2.0
 
 
 class ObstacleDetector:
@@ -114,6 +136,7 @@ class ObstacleDetector:
         self.min_area_px = float(min_area) * ppm * ppm
         self._small = (max(w // self.floor_cell, 1), max(h // self.floor_cell, 1))
         self._kernel = np.ones((7, 7), np.uint8)
+        self._hinv = [[float(c) for c in row] for row in calibration.H_inv]
         self._roi: ImageU8 | None = None
         if calibration.field is not None:
             fw, fh = calibration.field
@@ -152,54 +175,34 @@ class ObstacleDetector:
                 out.append(np.asarray(hull, dtype=np.int32).reshape(-1, 2))
         return out
 
-    def _corrected(self, image: ImageU8, channels: Channels | None) -> tuple[FloatArray, list[int]]:
-        outlines = self._outlines(self.mask(image, channels))
-        if not outlines:
-            return np.empty((0, 2)), []
-        lengths = [len(o) for o in outlines]
-        pts = np.concatenate(outlines).astype(np.float64)
-        return _offset_convex(pts, lengths, self.edge_offset_px), lengths
-
     def detect_pixels(self, image: ImageU8, channels: Channels | None = None) -> list[FloatArray]:
         """Obstacle outlines in pixels (convex, simplified, edge-corrected), one n x 2 per blob."""
-        pts, lengths = self._corrected(image, channels)
-        return np.split(pts, np.cumsum(lengths)[:-1]) if lengths else []
+        return [
+            np.array(_offset_convex(o.tolist(), self.edge_offset_px))
+            for o in self._outlines(self.mask(image, channels))
+        ]
 
     def detect(self, image: ImageU8, channels: Channels | None = None) -> list[ConvexPolygon]:
         """Obstacles in ``image`` as convex polygons in ``map`` (m), largest first.
         ``channels``: ``cv2.split(image)`` if the caller already has it."""
-        pts, lengths = self._corrected(image, channels)
-        if not lengths:
-            return []
-        # One homography pass for all outlines; the image -> floor map preserves convexity
-        # (the field lies on one side of the horizon) but flips orientation: normalise to ccw.
-        world = self.calibration.pixel_to_world(pts)
-        nxt, _, starts = _ring_index(lengths)
-        e = world[nxt] - world
-        cross = world[:, 0] * world[nxt, 1] - world[nxt, 0] * world[:, 1]
-        areas = 0.5 * np.add.reduceat(cross, starts)
-        a = np.empty_like(e)
-        a[:, 0], a[:, 1] = e[:, 1], -e[:, 0]
-        norm = np.sqrt((a * a).sum(axis=1))
-        norm[norm == 0] = np.inf
-        a /= norm[:, None]
-        a *= np.where(np.repeat(areas, lengths) < 0, -1.0, 1.0)[:, None]
-        b = (a * world).sum(axis=1)
-        polys: list[ConvexPolygon] = []
-        kept: list[int] = []
-        for k, (s0, n) in enumerate(zip(starts.tolist(), lengths, strict=True)):
-            if abs(areas[k]) <= 1e-6:
-                continue  # a degenerate sliver: not an obstacle
-            kept.append(k)
-            v, ak, bk = world[s0 : s0 + n], a[s0 : s0 + n], b[s0 : s0 + n]
-            if areas[k] < 0:
-                # Reverse to ccw; edge i of the reversed loop is edge n-2-i of the original.
-                v = v[::-1].copy()
-                order = (np.arange(n - 2, -2, -1)) % n
-                ak, bk = ak[order], bk[order]
-            polys.append(ConvexPolygon(vertices=v, A=ak, b=bk))
-        by_size = np.argsort(-np.abs(areas[kept]), kind="stable").tolist() if kept else []
-        return [polys[i] for i in by_size]
+        h = self._hinv
+        polys: list[tuple[ConvexPolygon, float]] = []
+        for outline in self._outlines(self.mask(image, channels)):
+            world: list[tuple[float, float]] = []
+            for u, v in _offset_convex(outline.tolist(), self.edge_offset_px):
+                # The homography preserves convexity on the field's side of the horizon.
+                q = h[2][0] * u + h[2][1] * v + h[2][2]
+                world.append(
+                    (
+                        (h[0][0] * u + h[0][1] * v + h[0][2]) / q,
+                        (h[1][0] * u + h[1][1] * v + h[1][2]) / q,
+                    )
+                )
+            poly = _to_polygon(world)
+            if poly is not None:
+                polys.append(poly)
+        polys.sort(key=lambda pa: -pa[1])
+        return [p for p, _ in polys]
 
 
 def polygons_differ(a: ConvexPolygon, b: ConvexPolygon, tolerance: float) -> bool:
