@@ -188,7 +188,7 @@ def main(argv: list[str]) -> None:
     cases: list[tuple[str, int, int | None]] = [
         ("arena", pairs, None),
         ("den312d", pairs, None),
-        ("16room_000", 1, None if not args.quick else 150),
+        ("16room_000", 1, 300 if not args.quick else 150),
         ("random512-10-0", 1, 300),
         ("maze512-1-0", 1, 300),
     ]

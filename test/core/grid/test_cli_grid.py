@@ -95,3 +95,13 @@ def test_explore_map_cells_and_exit_codes(
 def test_explore_bad_world_exits_2(tmp_path: Path) -> None:
     (tmp_path / "w.yaml").write_text("field: [1, 1]\nstart: [0.5, 0.5]\n")
     assert main(["explore", str(tmp_path / "w.yaml")]) == 2
+
+
+def test_grid_bad_arguments_exit_2(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    (tmp_path / "m.map").write_text(MAP)
+    (tmp_path / "m.scen").write_text("version 1\n0\tm.map\t6\t4\t0\t0\t5\t0\t5\n")
+    args = ["grid", str(tmp_path / "m.map"), str(tmp_path / "m.scen")]
+    assert main([*args, "--every", "0"]) == 2
+    assert "--every must be >= 1" in capsys.readouterr().err
+    assert main([*args, "--limit", "-1"]) == 2
+    assert main([*args, "--limit", "0"]) == 0  # no rows: nothing to mismatch
