@@ -159,9 +159,12 @@ def test_wheel_speeds_drive_the_expected_line_and_arc(
     world = tmp_path / "open.yaml"
     world.write_text(OPEN_WORLD)
     port = free_port()
-    emulator, _ = start_emulator(graph, tmp_path, port, world_file=str(world))
+    # Non-default wiring on both sides (ports swapped onto 3/2, right motor mirrored): the
+    # hardware parameters must reach the wire and be undone by the emulator.
+    wiring = {"left_port": 3, "right_port": 2, "right_direction": -1}
+    emulator, log = start_emulator(graph, tmp_path, port, world_file=str(world), **wiring)
     # A fast motor ramp keeps the transients short; the steady part is what is checked.
-    start_bridge(graph, port, acceleration=400000)
+    start_bridge(graph, port, acceleration=400000, **wiring)
     poses = probe.subscribe("ground_truth_pose", PoseStamped, POSE)
     wheels = probe.subscribe("applied_wheel_speeds", WheelSpeeds, POSE)
     drv = Driver(probe)
@@ -182,6 +185,10 @@ def test_wheel_speeds_drive_the_expected_line_and_arc(
     assert (pb.x, pb.y, pb.theta) == pytest.approx((expect.x, expect.y, expect.theta), abs=1e-4)
     assert pb.x - pa.x == pytest.approx(0.1 * (tb - ta), rel=0.01)
     assert all(abs(p.y - 1.0) < 1e-6 and abs(p.theta) < 1e-6 for _, p in line)
+    wire = speed_entries(read_log(log))[-1]
+    ticks = DriveConfig().rim_to_ticks(0.1, "left")
+    assert wire["velocities"] == [0, 0, -ticks, ticks]
+    assert wire["mask"] == [False, False, True, True]
 
     # Arc: left 0.05, right 0.1 m/s -> radius L/2 (vr + vl) / (vr - vl), turning left.
     t_arc = time.time()
