@@ -160,3 +160,28 @@ def test_bad_detector_settings(world: World) -> None:
         ObstacleDetector(cal, floor_cell=1)
     with pytest.raises(VisionError, match="match_distance"):
         ObstacleTracker(match_distance=0)
+
+
+def test_calibration_without_field_still_works(world: World) -> None:
+    """A real camera's calibration from four marked floor points, no ``field`` key."""
+    from hierplan.vision import parse_calibration
+
+    sim = default_calibration(world.field_size, tilt=0.15)
+    corners = [[0.2, 0.2], [3.4, 0.3], [3.3, 2.2], [0.3, 2.1]]
+    data = {
+        "image_size": [320, 240],
+        "points": [
+            {"pixel": [float(c) for c in sim.world_to_pixel([w])[0]], "world": w} for w in corners
+        ],
+    }
+    cal = parse_calibration(data)
+    assert cal.field is None
+    img = Renderer(world, sim, RenderOptions(noise=3, blur=0.8)).render(
+        (2.9, 1.1, 0.3), np.random.default_rng(6)
+    )
+    result = Localiser(cal).process(img)
+    assert result.robot is not None
+    assert math.hypot(result.robot.x - 2.9, result.robot.y - 1.1) < 0.01
+    assert len(result.obstacles) == len(world.obstacles)
+    for truth in world.obstacles:
+        assert best_iou(truth, list(result.obstacles)) >= 0.9
