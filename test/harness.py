@@ -70,7 +70,6 @@ class NodeProcess:
     def log(self) -> str:
         """Everything the process printed so far."""
         if not self._log.closed:  # stop() closes it; the failure report reads it afterwards
-            if not self._log.closed:
             self._log.flush()
         return self.log_path.read_text(errors="replace")
 
