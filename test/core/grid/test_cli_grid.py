@@ -105,3 +105,17 @@ def test_grid_bad_arguments_exit_2(tmp_path: Path, capsys: pytest.CaptureFixture
     assert "--every must be >= 1" in capsys.readouterr().err
     assert main([*args, "--limit", "-1"]) == 2
     assert main([*args, "--limit", "0"]) == 0  # no rows: nothing to mismatch
+
+
+def test_explore_world_pose_in_collision_exits_2(capsys: pytest.CaptureFixture[str]) -> None:
+    # (0.55, 0.4) is inside the first obstacle of paper_unknown.
+    assert main(["explore", "paper_unknown", "--start", "0.55", "0.4"]) == 2
+    assert "start (0.550, 0.400) is" in capsys.readouterr().err
+
+
+def test_explore_world_start_near_obstacle(tmp_path: Path) -> None:
+    # 0.095 m from the obstacle's face (radius 0.09 m): clear, though its cell touches the grown
+    # obstacle in the conservative raster; the traverse must still run.
+    out = tmp_path / "n.json"
+    assert main(["explore", "paper_unknown", "--start", "0.355", "0.3", "--json", str(out)]) == 0
+    assert json.loads(out.read_text())["status"] == "reached"

@@ -132,3 +132,24 @@ def test_invalid_requests() -> None:
     assert "start" in plan.message
     plan = planner.plan(_request(world, (float("nan"), 0.2, 0.0)))
     assert plan.status == "invalid_world"
+
+
+def test_goal_change_keeps_what_was_learned() -> None:
+    world = load_world("paper_unknown")
+    planner = UnknownPlanner(sensor_horizon=10, grid_resolution=0.05)
+    assert planner.plan(_request(world, world.start)).status == "ok"
+    assert planner.learned is not None
+    seen = planner.learned.known.copy()
+    plan = planner.plan(_request(world, world.start, goal=(2.3, 0.2)))
+    assert plan.status == "ok"
+    assert planner.learned.known[seen].all()  # kept
+    assert np.allclose(plan.waypoints[0], world.start[:2])
+
+
+def test_start_whose_cell_the_raster_blocks() -> None:
+    # 0.095 m from obstacle 0's face (radius 0.09 m): clear, but its cell touches the grown
+    # obstacle in the conservative raster. The robot's own cell counts as free.
+    world = load_world("paper_unknown")
+    plan = UnknownPlanner().plan(_request(world, (0.355, 0.3, 0.0)))
+    assert plan.status == "ok", plan.message
+    assert len(plan.feasible_sets) >= 1

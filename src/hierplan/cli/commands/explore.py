@@ -3,13 +3,22 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
 from pathlib import Path
 from typing import Any
 
 from hierplan.cli import EXIT_INVALID, EXIT_NO_ANSWER, EXIT_OK
-from hierplan.grid import ALGORITHMS, GridError, GridFrame, explore, grid_from_world, read_map
+from hierplan.grid import (
+    ALGORITHMS,
+    GridError,
+    GridFrame,
+    OccupancyGrid,
+    explore,
+    grid_from_world,
+    read_map,
+)
 from hierplan.world import WorldError, load_world
 
 
@@ -25,7 +34,8 @@ def register(sub: Any) -> None:
             "rasterised on world.unknown.grid_cells (default 50 x 50) with obstacles grown by "
             "the robot radius, or a Moving AI .map. --start/--goal are metres in frame map for "
             "a world (default: the world's start and goal) and cell column/row for a .map "
-            "((0, 0) upper-left; required). Exit 0 when the goal is reached, 1 when it is "
+            "((0, 0) upper-left; required). A world's start and goal must be clear of the "
+            "obstacles grown by the robot radius; their own cells then count as free. Exit 0 when the goal is reached, 1 when it is "
             "unreachable, 2 on invalid input."
         ),
     )
@@ -72,6 +82,16 @@ def run(args: argparse.Namespace) -> int:
             gp = world.goal if args.goal is None else args.goal
             start = frame.cell_of(sp)
             goal = frame.cell_of(gp)
+            probe = dataclasses.replace(world, start=(sp[0], sp[1], 0.0), goal=(gp[0], gp[1]))
+            problems = probe.collisions()
+            if problems:
+                raise GridError("; ".join(problems))
+            # The poses are clear of the exact obstacles, so their own cells are passable even
+            # where the conservative raster blocks them (as in the "unknown" planner).
+            blocked = truth.blocked.copy()
+            for cx, cy in (start, goal):
+                blocked[cy, cx] = False
+            truth = OccupancyGrid(blocked)
             default_k = world.unknown.sensor_horizon if world.unknown is not None else 10
             horizon = default_k if args.sensor_horizon is None else args.sensor_horizon
         result = explore(
