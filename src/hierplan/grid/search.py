@@ -116,6 +116,8 @@ class LPAStar:
     """
 
     _uses_km = False
+    #: Heap entries tolerated before stale ones are purged (also at least 2 per node).
+    _compact_min = 4096
 
     def __init__(self, graph: GridGraph, source: tuple[int, int], target: tuple[int, int]) -> None:
         self.graph = graph
@@ -159,8 +161,19 @@ class LPAStar:
                 best = x
         self.rhs[u] = best
 
+    def _compact(self) -> None:
+        """Drop stale heap entries once they dominate (a long-lived planner keeps adding)."""
+        heap = self._heap
+        if len(heap) <= max(self._compact_min, 2 * self.graph.size):
+            return
+        K1, K2, inopen = self._k1, self._k2, self._open
+        live = [e for e in heap if inopen[e[2]] and e[0] == K1[e[2]] and e[1] == K2[e[2]]]
+        heapq.heapify(live)
+        self._heap = live
+
     def update_nodes(self, nodes: list[int]) -> None:
         """Repair the vertices whose moves changed (as returned by ``GridGraph.set_cells``)."""
+        self._compact()
         for u in nodes:
             if u != self.source:
                 self._recompute_rhs(u)

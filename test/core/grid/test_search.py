@@ -168,3 +168,25 @@ def test_incremental_repair_equals_fresh_astar(
             assert path[-1] == goal
             assert _legal(g, path)
             assert GridGraph.path_length(path) == pytest.approx(ref.length, rel=1e-12)
+
+
+def test_stale_heap_entries_are_purged(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A long-lived D* Lite (the node's planner) does not keep stale open-list entries."""
+    g = GridGraph(np.zeros((6, 6), bool), 8)
+    dsl = DStarLite(g, robot=(0, 0), goal=(5, 5))
+    dsl.compute()
+    u = g.node((3, 3))
+    for k in range(200):  # re-key one vertex many times: 199 stale entries pile up
+        dsl.rhs[u] = 100.0 - k
+        dsl._update_vertex(u)
+    assert len(dsl._heap) > 2 * g.size
+    monkeypatch.setattr(DStarLite, "_compact_min", 0)
+    dsl.rhs[u] = dsl.g[u]
+    dsl._update_vertex(u)
+    dsl.update_nodes([])
+    assert len(dsl._heap) <= 2 * g.size
+    assert all(dsl._open[e[2]] for e in dsl._heap)
+    dsl._recompute_rhs(u)
+    dsl._update_vertex(u)
+    dsl.compute()
+    assert dsl.cost == pytest.approx(astar(g, (0, 0), (5, 5)).length)
