@@ -121,6 +121,40 @@ def _slice_of(tri: Triangulation, prev: int, t: int, nxt: _Set) -> tuple[list[Po
     return None
 
 
+def _add_point(hull: list[Point], c: Point, area: float) -> tuple[list[Point], float] | None:
+    """Insert ``c`` into the convex ccw ``hull``; ``(new hull, added area)`` when the added area
+    equals ``area`` (so hull + triangle stays convex), else None.
+
+    A triangle that shares an edge with the set has two corners in it already, so the hull of
+    the union is the hull with the third corner added: the edges ``c`` sees are replaced by two
+    edges through ``c`` and the area grows by the triangles they span.
+    """
+    n = len(hull)
+    cx, cy = c
+    added = 0.0
+    vis: list[bool] = []
+    tol = -1e-13 * (1.0 + cx * cx + cy * cy)
+    for i in range(n):
+        (x0, y0), (x1, y1) = hull[i], hull[i + 1 if i + 1 < n else 0]
+        cr = (x1 - x0) * (cy - y0) - (y1 - y0) * (cx - x0)
+        if cr < tol:
+            vis.append(True)
+            added -= cr
+        else:
+            vis.append(False)
+    added *= 0.5
+    if added <= 0.0 or added > area * (1.0 + _REL) + 1e-18:
+        return None
+    # The visible edges form one run (cyclically); replace their inner vertices by c.
+    first = next(i for i in range(n) if vis[i] and not vis[i - 1])
+    run = 0
+    while vis[(first + run) % n]:
+        run += 1
+    out = [hull[(first + run + k) % n] for k in range(n - run + 1)]
+    out.append(c)
+    return out, added
+
+
 def feasible_sets_for_channel(
     tri: Triangulation, channel: Sequence[int], grow: bool = True, grow_passes: int = 3
 ) -> list[ConvexPolygon]:
@@ -135,31 +169,46 @@ def feasible_sets_for_channel(
     """
     if not channel:
         return []
-    areas = tri.areas
+    lists = tri.as_lists
+    areas, corners, tris, nbr = lists.areas, lists.corners, lists.triangles, lists.neighbors
+
+    def corner_pts(t: int) -> list[Point]:
+        c = corners[t]
+        return [(c[0][0], c[0][1]), (c[1][0], c[1][1]), (c[2][0], c[2][1])]
+
+    def third(t: int, u: int) -> Point:
+        """The corner of ``u`` not on its edge shared with ``t``."""
+        shared = set(tris[t])
+        for k in range(3):
+            if tris[u][k] not in shared:
+                x, y = corners[u][k]
+                return (x, y)
+        raise PlanningError(f"triangles {t} and {u} share all corners")
+
+    def try_add(s: _Set, t_from: int, u: int) -> bool:
+        res = _add_point(s.hull, third(t_from, u), areas[u])
+        if res is None:
+            return False
+        s.hull, s.area = res[0], s.area + res[1]
+        s.tris.add(u)
+        return True
+
     sets: list[_Set] = []
     t0 = channel[0]
-    cur = _Set(_hull(_corners(tri, t0)), float(areas[t0]), t0)
+    cur = _Set(corner_pts(t0), areas[t0], t0)
     for j in range(1, len(channel)):
         t = channel[j]
         if t in cur.tris:
             continue
-        pts = _corners(tri, t)
-        hull = cur.try_add(pts, float(areas[t]))
-        if hull is not None:
-            cur.hull, cur.area = hull, cur.area + float(areas[t])
-            cur.tris.add(t)
+        prev = channel[j - 1]
+        if t not in nbr[prev]:
+            raise PlanningError(f"channel triangles {prev} and {t} do not share an edge")
+        if try_add(cur, prev, t):
             cur.partial.discard(t)
             continue
         sets.append(cur)
-        prev = channel[j - 1]
-        if t not in tri.neighbors[prev]:
-            raise PlanningError(f"channel triangles {prev} and {t} do not share an edge")
-        nxt = _Set(_hull(pts), float(areas[t]), t)
-        hull = nxt.try_add(_corners(tri, prev), float(areas[prev]))
-        if hull is not None:
-            nxt.hull, nxt.area = hull, nxt.area + float(areas[prev])
-            nxt.tris.add(prev)
-        else:
+        nxt = _Set(corner_pts(t), areas[t], t)
+        if not try_add(nxt, t, prev):
             sl = _slice_of(tri, prev, t, nxt)
             if sl is None:
                 raise PlanningError(f"cannot overlap the sets at triangles {prev} and {t}")
@@ -168,18 +217,16 @@ def feasible_sets_for_channel(
         cur = nxt
     sets.append(cur)
     if grow:
-        nbr = tri.neighbors
         for s in sets:
             for _ in range(grow_passes):
                 changed = False
-                cand = {int(u) for t in s.tris for u in nbr[t] if u >= 0}
-                cand -= s.tris
-                cand -= s.partial
+                cand: dict[int, int] = {}
+                for t in s.tris:
+                    for u in nbr[t]:
+                        if u >= 0 and u not in s.tris and u not in s.partial:
+                            cand.setdefault(u, t)
                 for u in sorted(cand, key=lambda i: -areas[i]):
-                    hull = s.try_add(_corners(tri, u), float(areas[u]))
-                    if hull is not None:
-                        s.hull, s.area = hull, s.area + float(areas[u])
-                        s.tris.add(u)
+                    if u not in s.tris and try_add(s, cand[u], u):
                         changed = True
                 if not changed:
                     break

@@ -119,6 +119,26 @@ def _describe_blockers(cs: CSpace, label: str, p: tuple[float, float], ids: tupl
     )
 
 
+def _maybe_in_collision(world: World) -> bool:
+    """Cheap vectorised pre-check of :meth:`World.collisions` (which loops in Python)."""
+    r = world.robot.radius
+    w, h = world.field_size
+    pts = np.array([world.start[:2], world.goal], dtype=np.float64)
+    if np.any(pts < r) or np.any(pts[:, 0] > w - r) or np.any(pts[:, 1] > h - r):
+        return True
+    if not world.obstacles:
+        return False
+    sizes = [o.vertices.shape[0] for o in world.obstacles]
+    rings = shapely.linearrings(
+        np.vstack([o.vertices for o in world.obstacles]),
+        indices=np.repeat(np.arange(len(sizes)), sizes),
+    )
+    polys = shapely.polygons(rings)
+    # A margin of a micrometre: borderline cases go to the exact test.
+    d = shapely.distance(polys[:, None], shapely.points(pts)[None, :])
+    return bool(np.any(d < r + 1e-6))
+
+
 def plan_known(
     world: World,
     method: str = "funnel",
@@ -157,9 +177,10 @@ def plan_known(
     if len(world.obstacle_ids) != len(world.obstacles):
         # A World built in code may leave the ids out: number the obstacles 0..n-1.
         world = dataclasses.replace(world, obstacle_ids=tuple(range(len(world.obstacles))))
-    problems = world.collisions()
-    if problems:
-        return done(STATUS_INVALID_WORLD, "; ".join(problems))
+    if _maybe_in_collision(world):
+        problems = world.collisions()  # the exact test, with messages
+        if problems:
+            return done(STATUS_INVALID_WORLD, "; ".join(problems))
     try:
         cs = build_cspace(world.field_size, world.obstacles, world.robot.radius, tolerance)
     except PlanningError as exc:
@@ -173,6 +194,7 @@ def plan_known(
             return done(STATUS_INVALID_WORLD, _describe_blockers(cs, label, p, ids), cspace=cs)
     try:
         tri = triangulate(cs.free)
+        _ = tri.as_lists  # the list views the search and Algorithm A use: part of this stage
     except PlanningError as exc:
         return done(STATUS_INVALID_WORLD, f"triangulation failed: {exc}", cspace=cs)
     t2 = time.perf_counter()

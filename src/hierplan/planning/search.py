@@ -68,24 +68,19 @@ def polyline_length(points: FloatArray) -> float:
     return float(np.hypot(d[:, 0], d[:, 1]).sum())
 
 
-def _shared_slot(tri: Triangulation, t: int, u: int) -> int:
-    row = tri.neighbors[t]
-    for k in range(3):
-        if row[k] == u:
-            return k
-    raise ValueError(f"triangles {t} and {u} are not adjacent")
-
-
 def channel_portals(tri: Triangulation, channel: Sequence[int]) -> list[tuple[Point, Point]]:
     """(left, right) endpoints of each shared edge along ``channel``, seen walking forward."""
     out: list[tuple[Point, Point]] = []
-    pts = tri.points
+    lists = tri.as_lists
+    nbr, xs, ys = lists.neighbors, lists.xs, lists.ys
     for t, u in itertools.pairwise(channel):
-        k = _shared_slot(tri, t, u)
-        a = tri.triangles[t, k]
-        b = tri.triangles[t, (k + 1) % 3]
-        # Edge a->b is ccw in t, so t lies on its left; walking out of t, b is on the left.
-        out.append(((float(pts[b, 0]), float(pts[b, 1])), (float(pts[a, 0]), float(pts[a, 1]))))
+        row = nbr[t]
+        if u not in row:
+            raise ValueError(f"triangles {t} and {u} are not adjacent")
+        k = row.index(u)
+        k1 = k + 1 if k < 2 else 0
+        # Edge k -> k+1 is ccw in t, so t lies on its left; walking out of t, k+1 is on the left.
+        out.append(((xs[t][k1], ys[t][k1]), (xs[t][k], ys[t][k])))
     return out
 
 
@@ -165,7 +160,7 @@ def search_centroid(
     if t_start == t_goal:
         wp = np.array([start, goal], dtype=np.float64)
         return SearchResult([t_start], wp, polyline_length(wp), 1)
-    nbr = tri.neighbors.tolist()
+    nbr = tri.as_lists.neighbors
     cx = C[:, 0].tolist()
     cy = C[:, 1].tolist()
     g0 = math.hypot(cx[t_start] - start[0], cy[t_start] - start[1])
@@ -283,10 +278,8 @@ def search_funnel(
     gx, gy = goal
     ds = _edge_distances(tri, np.asarray(start, dtype=np.float64)).tolist() if certify else None
     dg = _edge_distances(tri, np.asarray(goal, dtype=np.float64)).tolist() if certify else None
-    nbr = tri.neighbors.tolist()
-    P = tri.points[tri.triangles]
-    ax_ = P[..., 0].tolist()
-    ay_ = P[..., 1].tolist()
+    lists = tri.as_lists
+    nbr, ax_, ay_ = lists.neighbors, lists.xs, lists.ys
     hypot = math.hypot
     wh = float(heuristic_weight)
     root = _Node(t_start, sx, sy, 0.0, None)

@@ -11,6 +11,7 @@ constrained Delaunay within its tile).
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -20,7 +21,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from hierplan.planning.errors import TriangulationError
 
-__all__ = ["Triangulation", "triangulate"]
+__all__ = ["TriangleLists", "Triangulation", "triangulate"]
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.intp]
@@ -30,6 +31,18 @@ _VERTICES_PER_TILE = 600
 
 #: Snap grid (m) of the tile cuts, so both sides of a tile line get identical cut points.
 _GRID = 1e-9
+
+
+@dataclass(frozen=True)
+class TriangleLists:
+    """Plain-list views of a :class:`Triangulation` (see :attr:`Triangulation.as_lists`)."""
+
+    corners: list[list[list[float]]]
+    xs: list[list[float]]
+    ys: list[list[float]]
+    triangles: list[list[int]]
+    neighbors: list[list[int]]
+    areas: list[float]
 
 
 @dataclass(frozen=True)
@@ -55,6 +68,20 @@ class Triangulation:
 
     def __len__(self) -> int:
         return int(self.triangles.shape[0])
+
+    @functools.cached_property
+    def as_lists(self) -> TriangleLists:
+        """The arrays as nested Python lists (computed once): the searches and Algorithm A
+        index single triangles in tight loops, where numpy scalar access is slow."""
+        P = self.points[self.triangles]
+        return TriangleLists(
+            corners=P.tolist(),
+            xs=P[..., 0].tolist(),
+            ys=P[..., 1].tolist(),
+            triangles=self.triangles.tolist(),
+            neighbors=self.neighbors.tolist(),
+            areas=self.areas.tolist(),
+        )
 
     def corners(self, t: int) -> FloatArray:
         """(3, 2) ccw corners of triangle ``t``."""

@@ -7,6 +7,7 @@ import itertools
 import numpy as np
 import pytest
 import shapely
+from hypothesis import given, settings
 
 from hierplan.geometry import is_convex
 from hierplan.planning import (
@@ -18,7 +19,8 @@ from hierplan.planning import (
     plan_known,
     triangulate,
 )
-from hierplan.world import load_world
+from hierplan.world import World, load_world
+from test.core.planning.conftest import worlds
 
 PAPER = load_world("paper_known")
 
@@ -89,3 +91,24 @@ def test_single_point_path_gives_the_containing_set() -> None:
     sets = feasible_sets_along_path(cs.free, [], (0.5, 0.5), (0.5, 0.5))
     assert len(sets) == 1
     assert sets[0].contains((0.5, 0.5))
+
+
+@settings(max_examples=30)
+@given(world=worlds(max_obstacles=6))
+def test_sets_along_funnel_paths_of_random_worlds(world: World) -> None:
+    # Funnel paths bend exactly at obstacle corners: the crossed triangles meet at vertices
+    # there and must be bridged into an edge-connected channel.
+    plan = plan_known(world)
+    if not plan.ok:
+        return
+    assert plan.cspace is not None
+    free = plan.cspace.free
+    sets = feasible_sets_along_path(free, plan.waypoints[1:-1], world.start, world.goal)
+    line = (
+        shapely.LineString(plan.waypoints)
+        if len(plan.waypoints) > 1
+        else shapely.Point(plan.waypoints[0])
+    )
+    _check_sets(free, sets, line)
+    assert sets[0].contains(world.start[:2], tol=1e-9)
+    assert sets[-1].contains(world.goal, tol=1e-9)
