@@ -40,8 +40,22 @@ def register(sub: Any) -> None:
         ),
     )
     p.add_argument("input", help="world YAML file, bundled world name, or Moving AI .map")
-    p.add_argument("--start", type=float, nargs=2, metavar=("X", "Y"), default=None)
-    p.add_argument("--goal", type=float, nargs=2, metavar=("X", "Y"), default=None)
+    p.add_argument(
+        "--start",
+        type=float,
+        nargs=2,
+        metavar=("X", "Y"),
+        default=None,
+        help="start: metres for a world (default: the world's), cell column/row for a .map",
+    )
+    p.add_argument(
+        "--goal",
+        type=float,
+        nargs=2,
+        metavar=("X", "Y"),
+        default=None,
+        help="goal: metres for a world (default: the world's), cell column/row for a .map",
+    )
     p.add_argument(
         "--sensor-horizon",
         type=int,
@@ -49,8 +63,13 @@ def register(sub: Any) -> None:
         metavar="K",
         help="half-side of the sensed square (cells); default world.unknown.sensor_horizon or 10",
     )
-    p.add_argument("--connectivity", type=int, choices=(4, 8), default=8)
-    p.add_argument("--algorithm", choices=ALGORITHMS, default="dstar-lite")
+    p.add_argument("--connectivity", type=int, choices=(4, 8), default=8, help="grid moves")
+    p.add_argument(
+        "--algorithm",
+        choices=ALGORITHMS,
+        default="dstar-lite",
+        help="replanner (astar searches from scratch at every replan)",
+    )
     p.add_argument("--json", type=Path, default=None, metavar="OUT", help="write results here")
     p.add_argument("--figure", type=Path, default=None, metavar="PNG", help="draw the traverse")
     p.set_defaults(func=run)
