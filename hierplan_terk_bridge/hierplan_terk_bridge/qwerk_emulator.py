@@ -129,6 +129,13 @@ class QwerkEmulator(Node):
         self.declare_parameter("left_direction", 1, ro("+1 or -1: sense of the left motor"))
         self.declare_parameter("right_direction", 1, ro("+1 or -1: sense of the right motor"))
         self.declare_parameter(
+            "motor_timeout",
+            0.0,
+            ro(
+                "emulated firmware watchdog: motors off after this long without a command, s; 0 off"
+            ),
+        )
+        self.declare_parameter(
             "command_log", "", ro("JSON-lines file of received commands; empty: off")
         )
         self.add_on_set_parameters_callback(self._on_set_parameters)
@@ -156,12 +163,14 @@ class QwerkEmulator(Node):
             p("wheel_noise").value,
             p("wheel_slip").value,
             None if seed < 0 else seed,
+            float(p("motor_timeout").value),
         )
         self._world = world
         self._time_scale = float(p("time_scale").value)
         self._dt = 1.0 / float(p("rate").value)
         self._lock = threading.Lock()
         self._in_collision = False
+        self._stale = False
         self._received = 0
 
         log_path = p("command_log").value
@@ -205,6 +214,9 @@ class QwerkEmulator(Node):
             self._received += 1
             if not problems and cmd is not None:
                 self._model.apply(cmd)
+                stale, self._stale = self._stale, False
+            else:
+                stale = False
             sim_time = self._model.time
         if self._log is not None:
             entry: dict[str, Any] = {"t": t, "sim_time": sim_time, "problems": problems}
@@ -218,6 +230,8 @@ class QwerkEmulator(Node):
                     off=cmd.is_off,
                 )
             self._log.write(json.dumps(entry) + "\n")
+        if stale and cmd is not None and not cmd.is_off:
+            self._status.set(PlannerStatus.OK, "motor commands arriving again")
         if problems:
             self.get_logger().warning(
                 f"command not applied: {'; '.join(problems)}", throttle_duration_sec=1.0
@@ -264,6 +278,11 @@ class QwerkEmulator(Node):
         wheels.header.stamp = stamp
         wheels.header.frame_id = "base_link"
         self._wheel_pub.publish(wheels)
+        if result.timed_out:
+            self._stale = True
+            self._status.set(
+                PlannerStatus.STALE_INPUT, "no motor command within motor_timeout: motors off"
+            )
         if result.collision is not None:
             if not self._in_collision:
                 self._in_collision = True

@@ -162,3 +162,35 @@ def test_emulator_does_not_apply_out_of_range_commands(
     n = len(wheels)
     probe.spin_until(lambda: len(wheels) > n + 30, 10.0, "more wheel speeds")
     assert all(w.left == 0.0 and w.right == 0.0 for w in wheels), "the command was not applied"
+
+
+def test_emulated_firmware_watchdog_stops_a_killed_bridge(
+    graph: Graph, probe: Probe, tmp_path: Path
+) -> None:
+    """SIGKILL leaves the bridge no chance to send MotorOff; the emulator's motor_timeout
+    (when enabled) stops the robot anyway and says so."""
+    import signal
+
+    from hierplan.ros.qos import POSE, STATUS
+    from hierplan_msgs.msg import PlannerStatus, WheelSpeeds
+
+    port = free_port()
+    _, log = start_emulator(graph, tmp_path, port, motor_timeout=0.5)
+    bridge = start_bridge(graph, port)
+    status = probe.subscribe("planner_status", PlannerStatus, STATUS)
+    wheels = probe.subscribe("applied_wheel_speeds", WheelSpeeds, POSE)
+    drv = Driver(probe)
+    drv.wait_for_bridge()
+    drv.drive(0.1, 0.1, 1.0)
+    probe.spin_until(lambda: bool(wheels) and wheels[-1].left > 0.05, 10.0, "the robot moving")
+    bridge.signal(signal.SIGKILL)
+    bridge.proc.wait(timeout=10.0)
+    assert not read_log(log)[-1]["off"], "killed while driving: no MotorOff was sent"
+    probe.spin_until(
+        lambda: PlannerStatus.STALE_INPUT in status_codes(status, "emulator"),
+        10.0,
+        "STALE_INPUT from the emulator",
+    )
+    probe.spin_until(
+        lambda: wheels[-1].left == 0.0 and wheels[-1].right == 0.0, 10.0, "the wheels stopped"
+    )

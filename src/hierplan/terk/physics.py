@@ -14,6 +14,9 @@ turns) come from a seeded generator, so a run repeats exactly.
 A step that would bring the robot disc into contact with an obstacle or the field edge is not
 taken: the robot stays at its last clear pose, every motor is stopped, and the step reports the
 collision, so motion through an obstacle is never silent.
+
+An optional motor timeout switches every motor off when commands stop arriving (an emulated
+firmware watchdog, off by default).
 """
 
 from __future__ import annotations
@@ -90,6 +93,7 @@ class EmulatorStep:
     left: float
     right: float
     collision: str | None
+    timed_out: bool = False
 
 
 class QwerkModel:
@@ -102,9 +106,12 @@ class QwerkModel:
             rim speed per step; 0 disables.
         wheel_slip: fraction in [0, 1) of rim speed lost to slip; 0 disables.
         seed: seed of the noise generator (None: nondeterministic).
+        motor_timeout: s; when > 0, every motor is switched off once no command arrived for
+            this long (an emulated firmware watchdog; whether a real Qwerk has one is unknown,
+            so 0, off, is the default).
 
     Raises:
-        TerkConfigError: noise or slip out of range.
+        TerkConfigError: noise, slip or timeout out of range.
     """
 
     def __init__(
@@ -114,11 +121,18 @@ class QwerkModel:
         wheel_noise: float = 0.0,
         wheel_slip: float = 0.0,
         seed: int | None = None,
+        motor_timeout: float = 0.0,
     ) -> None:
         if not math.isfinite(wheel_noise) or wheel_noise < 0:
             raise TerkConfigError(f"wheel_noise: must be finite and >= 0 m/s, got {wheel_noise!r}")
         if not math.isfinite(wheel_slip) or not 0 <= wheel_slip < 1:
             raise TerkConfigError(f"wheel_slip: must be in [0, 1), got {wheel_slip!r}")
+        if not math.isfinite(motor_timeout) or motor_timeout < 0:
+            raise TerkConfigError(
+                f"motor_timeout: must be finite and >= 0 s, got {motor_timeout!r}"
+            )
+        self.motor_timeout = motor_timeout
+        self._last_command = 0.0
         self.world = world
         self.config = config
         self.wheel_noise = wheel_noise
@@ -130,6 +144,7 @@ class QwerkModel:
 
     def apply(self, cmd: MotorCommandData) -> None:
         """Take a (validated) motor command: each masked port gets its mode and targets."""
+        self._last_command = self.time
         for port, motor in enumerate(self.motors):
             if port >= len(cmd.mask) or not cmd.mask[port]:
                 continue
@@ -161,6 +176,12 @@ class QwerkModel:
         """
         if not math.isfinite(dt) or dt <= 0:
             raise TerkConfigError(f"dt: must be finite and > 0 s, got {dt!r}")
+        timed_out = False
+        if self.motor_timeout > 0 and self.time - self._last_command > self.motor_timeout:
+            for m in self.motors:
+                if m.mode is not MotorMode.OFF:
+                    m.mode = MotorMode.OFF
+                    timed_out = True
         l0, r0 = self.rim_speeds()
         for m in self.motors:
             m.advance(dt)
@@ -173,6 +194,6 @@ class QwerkModel:
         if hit is not None:
             for m in self.motors:
                 m.stop()
-            return EmulatorStep(self.pose, 0.0, 0.0, hit)
+            return EmulatorStep(self.pose, 0.0, 0.0, hit, timed_out)
         self.pose = new
-        return EmulatorStep(new, l1, r1, None)
+        return EmulatorStep(new, l1, r1, None, timed_out)

@@ -149,3 +149,23 @@ def test_bad_model_parameters_are_refused(world, kwargs, match) -> None:  # type
 def test_bad_time_step_is_refused(world) -> None:  # type: ignore[no-untyped-def]
     with pytest.raises(TerkConfigError, match="dt"):
         QwerkModel(world, CFG).advance(math.nan)
+
+
+def test_motor_timeout_switches_the_motors_off(world) -> None:  # type: ignore[no-untyped-def]
+    m = QwerkModel(world, CFG, motor_timeout=0.5)
+    m.apply(speed_command(CFG, 0.1, 0.1))
+    flags = [m.advance(0.01).timed_out for _ in range(100)]
+    assert not any(flags[:50])
+    assert flags.count(True) == 1, "reported once, when it trips"
+    assert all(mo.mode is MotorMode.OFF for mo in m.motors)
+    for _ in range(100):
+        m.advance(0.01)
+    assert m.rim_speeds() == (0.0, 0.0)
+    # Without a timeout the last command stays applied.
+    keep = QwerkModel(world, CFG)
+    keep.apply(speed_command(CFG, 0.1, 0.1))
+    for _ in range(300):
+        keep.advance(0.01)
+    assert keep.rim_speeds()[0] == pytest.approx(0.1, abs=1e-4)
+    with pytest.raises(TerkConfigError, match="motor_timeout"):
+        QwerkModel(world, CFG, motor_timeout=-1.0)
