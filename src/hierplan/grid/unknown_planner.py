@@ -245,8 +245,16 @@ class UnknownPlanner:
                 free = shapely.MultiPolygon(parts) if parts else shapely.Polygon()
             t3 = time.perf_counter()
             timing["triangulation"] = 1e3 * (t3 - t2)
+            # The path runs through cells clear of the exact grown obstacles; the C-space's
+            # polygonal ones are up to `tolerance` larger, so a path hugging an obstacle may
+            # graze them by that much.
             sets = feasible_sets_along_path(
-                free, np.array(mids).reshape(-1, 2), (sx, sy), end, grow=self.grow_sets
+                free,
+                np.array(mids).reshape(-1, 2),
+                (sx, sy),
+                end,
+                grow=self.grow_sets,
+                tolerance=2.0 * self.tolerance,
             )
         except PlanningError as exc:
             return done(STATUS_INVALID_WORLD, f"feasible sets failed: {exc}", expanded=expanded)
