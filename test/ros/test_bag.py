@@ -7,6 +7,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 
 from hierplan.bag import TopicQos, open_bag
@@ -179,3 +180,116 @@ def test_recorder_max_rate_throttles_one_topic(graph: Graph, probe: Probe, tmp_p
     assert 3 <= writer.counts["/sample/wheel_speeds"] <= 9
     assert rec.dropped["/sample/wheel_speeds"] >= 15
     assert "/sample/planner_status" not in rec.dropped
+
+
+def _start_perception(graph: Graph, tag: str) -> None:
+    """localiser + global planner taking the map only from the images (no world_file)."""
+    graph.start_node(
+        f"localiser_{tag}", "hierplan_vision", "localiser", {"world_file": "paper_known"}
+    )
+    graph.start_node(
+        f"global_planner_{tag}",
+        "hierplan_global",
+        "global_planner",
+        {"field_size": [3.6576, 2.4384], "robot_radius": 0.09},
+    )
+
+
+def _last_plan_of(bag_path: Path) -> Any:
+    from rclpy.serialization import deserialize_message
+
+    from hierplan_msgs.msg import FeasibleSetArray
+
+    with open_bag(bag_path) as r:
+        plans = [
+            deserialize_message(m.data, FeasibleSetArray) for m in r.messages(["/feasible_sets"])
+        ]
+    assert plans, "no feasible_sets recorded"
+    return plans[-1]
+
+
+@pytest.mark.slow
+def test_replayed_images_reproduce_the_feasible_sets(
+    graph: Graph, probe: Probe, tmp_path: Path
+) -> None:
+    """Record a camera stream and the plan made from it; replay only image_raw (and the goal)
+    into a fresh localiser + global_planner and get the same feasible sets back."""
+    from geometry_msgs.msg import PoseStamped
+
+    from hierplan.ros.qos import LATCHED
+    from hierplan.runtime.graph import free_port
+    from hierplan_msgs.msg import FeasibleSetArray
+
+    graph.start_node(
+        "qwerk_emulator",
+        "hierplan_terk_bridge",
+        "qwerk_emulator",
+        {"port": free_port(), "world_file": "paper_known"},
+    )
+    graph.start_node(
+        "sim_camera", "hierplan_vision", "sim_camera", {"world_file": "paper_known", "seed": 5}
+    )
+    _start_perception(graph, "a")
+    goal = PoseStamped()
+    goal.header.frame_id = "map"
+    goal.pose.position.x, goal.pose.position.y, goal.pose.orientation.w = 3.4, 2.19, 1.0
+    goal_pub = probe.node.create_publisher(PoseStamped, "goal_pose", LATCHED)
+    goal_pub.publish(goal)
+    plans = probe.subscribe("feasible_sets", FeasibleSetArray, LATCHED)
+    probe.spin_until(lambda: any(len(p.sets) > 0 for p in plans), 60.0, "a first plan")
+
+    bag = tmp_path / "bag"
+    topics = ["/image_raw", "/goal_pose", "/feasible_sets", "/obstacles"]
+    rec = cli(graph, "record", "record", str(bag), "--topics", *topics, "--duration", "6")
+    assert wait_exit(rec, probe, 60.0) == 0, rec.log()
+    for name in ("sim_camera", "localiser_a", "global_planner_a", "qwerk_emulator"):
+        graph.nodes[name].stop()
+    recorded = _last_plan_of(bag)
+    with open_bag(bag) as r:
+        counts = {t.topic: t.count for t in r.info().topics}
+        assert r.qos("/image_raw").reliability == "best_effort"
+    assert counts["/image_raw"] >= 30
+    probe.node.destroy_publisher(goal_pub)
+
+    # A fresh localiser + planner see nothing but the replayed frames and goal.
+    _start_perception(graph, "b")
+    fresh: list[Any] = []
+    probe.node.create_subscription(FeasibleSetArray, "feasible_sets", fresh.append, LATCHED)
+    play = cli(
+        graph,
+        "replay",
+        "replay",
+        str(bag),
+        "--topics",
+        "/image_raw",
+        "/goal_pose",
+        "--wait-for-subscribers",
+        "30",
+    )
+    assert wait_exit(play, probe, 90.0) == 0, play.log()
+    probe.spin_until(lambda: any(len(p.sets) > 0 for p in fresh), 20.0, "a plan from the replay")
+    got = [p for p in fresh if len(p.sets) > 0][-1]
+    assert got.status == recorded.status
+    # Same corridor: the union of the sets covers the same part of the field (the obstacle
+    # estimates from noisy frames differ by millimetres, which may split a set differently).
+    xs, ys = np.meshgrid(np.linspace(0, 3.6576, 120), np.linspace(0, 2.4384, 80))
+    grid = np.column_stack([xs.ravel(), ys.ravel()])
+    cover_got, cover_rec = _covered(got, grid), _covered(recorded, grid)
+    assert cover_rec.sum() > 0.2 * len(grid)
+    assert np.mean(cover_got != cover_rec) < 0.02
+    assert abs(len(got.sets) - len(recorded.sets)) <= max(2, len(recorded.sets) // 5)
+    # The same global path through the same gaps.
+    wa = np.array([[w.x, w.y] for w in got.waypoints])
+    wb = np.array([[w.x, w.y] for w in recorded.waypoints])
+    assert wa.shape == wb.shape
+    assert np.abs(wa - wb).max() < 0.03
+
+
+def _covered(plan: Any, pts: np.ndarray) -> np.ndarray:
+    """Which points lie in the union of the plan's sets (A x <= b of each set)."""
+    inside = np.zeros(len(pts), dtype=bool)
+    for s in plan.sets:
+        A = np.asarray(s.a, dtype=np.float64).reshape(-1, 2)
+        b = np.asarray(s.b, dtype=np.float64)
+        inside |= np.all(pts @ A.T <= b + 1e-9, axis=1)
+    return inside
