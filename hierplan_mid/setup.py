@@ -7,7 +7,7 @@ from setuptools import find_packages, setup
 PACKAGE = "hierplan_mid"
 
 # Executables, as `ros2 run hierplan_mid <name>`: name -> module:function.
-NODES: dict[str, str] = {}
+NODES: dict[str, str] = {"rhc_planner": "hierplan_mid.rhc_planner:main"}
 
 setup(
     name=PACKAGE,

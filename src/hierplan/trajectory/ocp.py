@@ -13,10 +13,13 @@ cover in one horizon, plus a small acceleration term that makes the optimum uniq
 Constraints:
 
 * **initial state**: ``S(0) = p0``; the heading through the direction of the first derivative,
-  ``cross(h, S'(0)) = 0`` and ``dot(h, S'(0)) = v0`` with ``h = (cos theta, sin theta)``, both
-  *linear* in ``P``. ``v0`` is either fixed to the previous plan's speed (continuity) or free in
-  ``[v_min, u_max]``. The acceleration ``S''(0)`` is fixed to the previous plan's (rotated into the
-  measured heading) when continuing, which keeps the wheel speeds continuous between plans.
+  ``cross(h, S'(0)) = 0`` and ``dot(h, S'(0)) = v0 in [v_min, u_max]`` with
+  ``h = (cos theta, sin theta)``, both *linear* in ``P`` (hard). Continuity with the previous
+  plan -- its speed and its acceleration rotated into the measured heading, which keeps the wheel
+  speeds continuous between plans (the paper's noted derivative jumps) -- is a heavily weighted
+  penalty by default (``continuity_weight``): as hard equalities it made ~20 % of the steps
+  infeasible in narrow passages, where the fresh set assignment cannot continue the old plan
+  exactly. ``continuity_weight = 0`` selects the hard equalities.
 * **feasible sets** (paper Eqs. 2-3): every one of the ``d + 1`` control points of piece ``j`` lies
   in the set assigned to piece ``j``, ``A_j P_i <= b_j - margin``: linear, and by the convex-hull
   property the *whole continuous curve* is then inside the union of the sets.
@@ -97,21 +100,25 @@ class OCPConfig:
         accel_weight: weight of the acceleration smoothness term.
         solver: ``"ipopt"`` or ``"sqpmethod"`` (qpOASES QPs).
         max_iter: solver iteration limit.
-        max_set_edges: rows reserved per set; sets with more edges rebuild a larger structure.
+        max_set_edges: rows of the structure built by :meth:`FeasibleSetOCP.warm_up`.
+        continuity_weight: > 0: speed and acceleration continuity with the previous plan as a
+            penalty of this weight (never makes a problem infeasible; the default); 0: as hard
+            equality constraints.
     """
 
     degree: int = 3
     pieces: int = 8
     smoothness: int = 3
     horizon: float = 4.0
-    collocation: int = 3
+    collocation: int = 4
     min_speed_fraction: float = 0.1
     wheel_margin_fraction: float = 0.03
     set_margin: float = 1e-3
     accel_weight: float = 1e-2
-    solver: str = "sqpmethod"
-    max_iter: int = 50
-    max_set_edges: int = 8
+    solver: str = "ipopt"
+    max_iter: int = 40
+    max_set_edges: int = 4
+    continuity_weight: float = 10.0
 
     def basis(self) -> SplineBasis:
         """The spline structure."""
@@ -135,6 +142,8 @@ class OCPConfig:
             raise PlanInputError(
                 f"wheel_margin_fraction must be in [0, 0.2), got {self.wheel_margin_fraction}"
             )
+        if not (math.isfinite(self.continuity_weight) and self.continuity_weight >= 0):
+            raise PlanInputError(f"continuity_weight must be >= 0, got {self.continuity_weight}")
         if self.max_iter < 1:
             raise PlanInputError(f"max_iter must be >= 1, got {self.max_iter}")
         self.basis()  # raises SplineError on a bad spline
@@ -186,7 +195,9 @@ class _Structure:
         n, N = basis.n_control, basis.pieces
         umax, umin, L = robot.max_wheel_speed, robot.min_wheel_speed, robot.wheel_separation
         marg = cfg.wheel_margin_fraction * umax
-        hi, lo = umax - marg, umin + marg
+        # The lower limit gets twice the margin: tight pivots (one wheel near 0) are where the
+        # wheel speed dips most between collocation points.
+        hi, lo = umax - marg, umin + 2.0 * marg
         vmin = cfg.min_speed_fraction * umax
         # Collocation: t = 0 (where a free initial acceleration could otherwise hide a sharp
         # turn) and ``collocation`` evenly spaced points in every piece up to its end.
@@ -233,8 +244,14 @@ class _Structure:
         f = ca.sumsqr(ST - tgt) / reach**2 + cfg.accel_weight * ca.sumsqr(d2) / len(tc) * (
             cfg.horizon**2 / umax**2
         )
-        self.p_layout = (2, 2, 2, 2, N * m * 2, N * m)
-        P = ca.vertcat(p0, h, tgt, acc, ca.vec(A), b)
+        # Soft continuity with the previous plan (weight wc; 0 when the bounds make it hard or
+        # there is no previous plan): speed and acceleration at t = 0, normalised by u_max and
+        # by the acceleration that reaches u_max within one piece.
+        vprev, wc = ca.SX.sym("vprev"), ca.SX.sym("wc")
+        acc_scale = umax / (cfg.horizon / N)
+        v0 = h[0] * s10[0] + h[1] * s10[1]
+        f = f + wc * ((v0 - vprev) ** 2 / umax**2 + ca.sumsqr(s20 - acc) / acc_scale**2)
+        P = ca.vertcat(p0, h, tgt, acc, vprev, wc, ca.vec(A), b)
         self.cost_fn = ca.Function("terminal", [ca.vec(X), P], [ca.sumsqr(ST - tgt)])
         x = ca.vec(X)  # column-major: all x coordinates, then all y
         nlp = {"x": x, "p": P, "f": f, "g": G}
@@ -390,17 +407,19 @@ class FeasibleSetOCP:
                 bj = np.where(touch, ap + np.maximum(s.A @ h, 0.0) * st.step1 + 1e-6, bj)
             b[j * m : j * m + k] = bj
         acc = np.zeros(2) if state.accel is None else np.asarray(state.accel, dtype=np.float64)
-        p = np.concatenate([p0, h, tgt, acc, A.T.ravel(), b])
+        soft = cfg.continuity_weight > 0
+        vprev = 0.0 if state.speed is None else float(np.clip(state.speed, st.vmin, st.umax))
+        wc = cfg.continuity_weight if (soft and state.speed is not None) else 0.0
+        p = np.concatenate([p0, h, tgt, acc, [vprev, wc], A.T.ravel(), b])
         lbg = np.full(st.ng, -np.inf)
         ubg = np.zeros(st.ng)
         i0 = st.n_ineq
         lbg[i0] = ubg[i0] = 0.0
-        if state.speed is None:
+        if state.speed is None or soft:
             lbg[i0 + 1], ubg[i0 + 1] = st.vmin, st.umax
         else:
-            v0 = float(np.clip(state.speed, st.vmin, st.umax))
-            lbg[i0 + 1] = ubg[i0 + 1] = v0
-        if state.accel is None:
+            lbg[i0 + 1] = ubg[i0 + 1] = vprev
+        if state.accel is None or soft:
             lbg[i0 + 2 :], ubg[i0 + 2 :] = -np.inf, np.inf
         else:
             lbg[i0 + 2 :] = ubg[i0 + 2 :] = 0.0

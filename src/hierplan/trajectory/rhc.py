@@ -10,8 +10,8 @@ puts all of that piece's control points inside it. When the waypoint is beyond t
 set the end of the plan is pulled into that set's overlap with the next one, so the following
 solve can assign pieces there.
 
-Failure handling: a failed or uncertified solve is retried once without the speed/acceleration
-continuity; if that fails too, the robot keeps following the last certified trajectory while it
+Failure handling: a failed or uncertified solve is retried once, cold, from a fresh rollout and
+without continuity; if that fails too, the robot keeps following the last certified trajectory while it
 has enough time left, and otherwise performs a *controlled stop*: it keeps travelling along the
 last certified path (so it stays inside the sets) with both wheel speeds scaled by a factor that
 falls linearly from 1 to 0 over ``stop_time`` seconds. Every command goes through
@@ -159,6 +159,14 @@ def _overlap_target(a: ConvexPolygon, b: ConvexPolygon, point: FloatArray) -> Fl
     return np.array([near.x, near.y])
 
 
+@dataclass(frozen=True)
+class _Motion:
+    """The trajectory followed and, during a controlled stop, (start time, local time then)."""
+
+    trajectory: SplineTrajectory | None
+    stop: tuple[float, float] | None
+
+
 class RecedingHorizonPlanner:
     """Stateful RHC loop: :meth:`set_plan`, then :meth:`step` every period and :meth:`command`
     as often as wheel commands are needed (times in seconds on one clock).
@@ -177,10 +185,10 @@ class RecedingHorizonPlanner:
         self.waypoints: FloatArray = np.zeros((0, 2))
         self.waypoint_index = 0
         self.progress = 0
-        self.trajectory: SplineTrajectory | None = None
         self.goal_reached = False
-        # Controlled stop: (start time, local time on the trajectory at the start).
-        self._stop: tuple[float, float] | None = None
+        # What the wheel commands follow, replaced as ONE attribute so that a thread calling
+        # command() while another runs step() always sees a consistent pair.
+        self._motion = _Motion(None, None)
 
     # -- inputs -------------------------------------------------------------------------------
 
@@ -212,21 +220,36 @@ class RecedingHorizonPlanner:
         return bool(self.sets)
 
     @property
+    def trajectory(self) -> SplineTrajectory | None:
+        """The last certified trajectory being followed (or stopped along), if any."""
+        return self._motion.trajectory
+
+    @property
+    def _stop(self) -> tuple[float, float] | None:
+        return self._motion.stop
+
+    @property
     def stopping(self) -> bool:
         """Whether a controlled stop is in progress (or finished)."""
-        return self._stop is not None
+        return self._motion.stop is not None
+
+    def halt(self) -> None:
+        """Forget the trajectory: commands are (0, 0) until the next successful solve (e.g. on
+        a stale pose), which then starts without continuity."""
+        self._motion = _Motion(None, None)
 
     # -- outputs ------------------------------------------------------------------------------
 
     def command(self, t: float) -> tuple[float, float]:
         """Left and right rim speeds (m/s) to apply at time ``t``, always within the limits."""
-        traj = self.trajectory
+        motion = self._motion  # one read: see __init__
+        traj, stop = motion.trajectory, motion.stop
         if traj is None:
             return 0.0, 0.0
         scale = 1.0
         tau = t - traj.start_time
-        if self._stop is not None:
-            t0, tau0 = self._stop
+        if stop is not None:
+            t0, tau0 = stop
             e = max(0.0, t - t0)
             ts = self.config.stop_time
             if e >= ts:
@@ -251,8 +274,9 @@ class RecedingHorizonPlanner:
     # -- the step -----------------------------------------------------------------------------
 
     def _begin_stop(self, t: float) -> None:
-        if self._stop is None and self.trajectory is not None:
-            self._stop = (t, t - self.trajectory.start_time)
+        traj = self._motion.trajectory
+        if self._motion.stop is None and traj is not None:
+            self._motion = _Motion(traj, (t, t - traj.start_time))
 
     def _current_set(self, p: FloatArray) -> int:
         # The furthest set (at or after the progress so far) that holds the robot clearly
@@ -333,13 +357,13 @@ class RecedingHorizonPlanner:
                     break
         piece_sets = [self.sets[k] for k in assign]
 
-        attempts: list[tuple[InitialState, FloatArray, bool]] = []
-        if cont is not None:
-            attempts.append((cont, guess, True))
+        # First the warm step (soft continuity, the shifted previous plan as the guess); if it
+        # fails, once more cold from a fresh rollout without continuity.
         free = InitialState(x, y, th)
-        attempts.append((free, guess, False))
+        attempts: list[tuple[InitialState, FloatArray, bool]] = [
+            (cont or free, guess, cont is not None)
+        ]
         if traj is not None:
-            # A fresh rollout may succeed where the shifted old plan was a bad start.
             fresh = rollout_guess(basis, self.robot, (x, y, th), route)
             attempts.append((free, fresh, False))
         res: OCPResult | None = None
@@ -352,8 +376,7 @@ class RecedingHorizonPlanner:
         assert res is not None
         res = replace(res, solve_ms=total_ms)
         if res.ok and res.trajectory is not None:
-            self.trajectory = res.trajectory
-            self._stop = None
+            self._motion = _Motion(res.trajectory, None)
             end = res.trajectory.local(basis.horizon)
             if (
                 math.hypot(end[0] - wp[0], end[1] - wp[1]) < self.config.advance_threshold

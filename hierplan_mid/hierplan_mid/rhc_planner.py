@@ -1,0 +1,309 @@
+"""Node ``rhc_planner``: the receding-horizon B-spline planner (paper Sec. III.B.2-4).
+
+Subscribes ``feasible_sets`` (hierplan_msgs/FeasibleSetArray, latched) and ``robot_pose``
+(geometry_msgs/PoseStamped); every ``period`` seconds solves the OCP from the newest pose and
+publishes ``trajectory`` (hierplan_msgs/BSplineTrajectory with solver status, iterations and
+solve time); at ``command_rate`` Hz publishes ``wheel_speeds`` (hierplan_msgs/WheelSpeeds)
+evaluated on the node clock (so ``use_sim_time`` works) from the current trajectory, always
+inside the wheel limits. Zero wheel speeds with a ``planner_status`` of NO_POSE / STALE_INPUT
+(no pose within ``pose_timeout``) / NO_PLAN; SOLVER_FAILED while falling back or stopping;
+GOAL_REACHED within ``goal_tolerance`` of the last waypoint.
+
+Callback groups: subscriptions, the solve timer and the command timer each have their own
+mutually exclusive group, so on run_node's MultiThreadedExecutor a solve never starves the pose
+subscription or the 50 Hz commands.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+from typing import Any
+
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import Point, PoseStamped
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    ParameterDescriptor,
+    ParameterType,
+    SetParametersResult,
+)
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from rclpy.node import Node
+
+from hierplan.errors import HierplanError
+from hierplan.ros.convert import msg_to_polygon, pose_to_xytheta
+from hierplan.ros.node import StatusPublisher, run_node
+from hierplan.ros.qos import COMMAND, LATCHED, POSE, TRAJECTORY
+from hierplan.trajectory import PlannerState, RecedingHorizonPlanner, RHCConfig
+from hierplan.trajectory.ocp import SOLVERS, OCPConfig
+from hierplan.world import Robot
+from hierplan_msgs.msg import BSplineTrajectory, FeasibleSetArray, PlannerStatus, WheelSpeeds
+
+_RANGES: dict[str, tuple[float, float, float, str]] = {
+    # name: (default, min, max, description)
+    "horizon": (4.0, 0.5, 20.0, "OCP horizon T, s (paper: 4 known map, 5 unknown)"),
+    "period": (0.1, 0.02, 2.0, "re-planning period dT, s"),
+    "command_rate": (50.0, 1.0, 200.0, "wheel command rate, Hz"),
+    "max_wheel_speed": (0.1524, 0.01, 2.0, "maximum wheel rim speed, m/s"),
+    "min_wheel_speed": (0.0, 0.0, 2.0, "minimum wheel rim speed, m/s (0: no reversing)"),
+    "wheel_separation": (0.1397, 0.01, 2.0, "distance between the wheels, m"),
+    "robot_radius": (0.09, 0.0, 2.0, "robot radius, m (the sets are for the robot centre)"),
+    "goal_tolerance": (0.05, 0.005, 1.0, "goal reached within this distance, m"),
+    "pose_timeout": (0.5, 0.02, 30.0, "stop when no pose arrived for this long, s"),
+}
+_STRUCTURAL = {"horizon", "max_wheel_speed", "min_wheel_speed", "wheel_separation", "solver"}
+
+
+class RhcPlannerNode(Node):
+    """The rhc_planner node (see the module docstring)."""
+
+    def __init__(self) -> None:
+        super().__init__("rhc_planner")
+        for name, (default, lo, hi, text) in _RANGES.items():
+            self.declare_parameter(
+                name,
+                default,
+                ParameterDescriptor(
+                    description=text,
+                    type=ParameterType.PARAMETER_DOUBLE,
+                    floating_point_range=[FloatingPointRange(from_value=lo, to_value=hi)],
+                ),
+            )
+        self.declare_parameter(
+            "solver",
+            OCPConfig().solver,
+            ParameterDescriptor(
+                description=f"NLP solver of the warm steps: {', '.join(SOLVERS)}",
+                type=ParameterType.PARAMETER_STRING,
+            ),
+        )
+        self.add_on_set_parameters_callback(self._on_params)
+        self._lock = threading.Lock()
+        self._pose: tuple[float, float, float] | None = None
+        self._pose_time: float | None = None
+        self._plan_id: int | None = None
+        self._plan: tuple[list[Any], list[tuple[float, float]]] | None = None
+        self._new_plan = False
+        self._rebuild = True
+        self._planner: RecedingHorizonPlanner | None = None
+        self.status = StatusPublisher(self)
+        self._sub_group = MutuallyExclusiveCallbackGroup()
+        self._solve_group = MutuallyExclusiveCallbackGroup()
+        self._cmd_group = MutuallyExclusiveCallbackGroup()
+        self.create_subscription(
+            FeasibleSetArray,
+            "feasible_sets",
+            self._on_sets,
+            LATCHED,
+            callback_group=self._sub_group,
+        )
+        self.create_subscription(
+            PoseStamped, "robot_pose", self._on_pose, POSE, callback_group=self._sub_group
+        )
+        self._traj_pub = self.create_publisher(BSplineTrajectory, "trajectory", TRAJECTORY)
+        self._cmd_pub = self.create_publisher(WheelSpeeds, "wheel_speeds", COMMAND)
+        self._solve_timer = self.create_timer(
+            self._p("period"), self._on_solve, callback_group=self._solve_group
+        )
+        self._cmd_timer = self.create_timer(
+            1.0 / self._p("command_rate"), self._on_command, callback_group=self._cmd_group
+        )
+        self._halted_reason: tuple[int, str] | None = (PlannerStatus.NO_PLAN, "no plan yet")
+        self.status.set(PlannerStatus.NO_PLAN, "waiting for feasible_sets")
+
+    # -- parameters ----------------------------------------------------------------------------
+
+    def _p(self, name: str) -> Any:
+        return self.get_parameter(name).value
+
+    def _on_params(self, params: list[Any]) -> SetParametersResult:
+        new = {p.name: p.value for p in params}
+        cur = {n: self._p(n) for n in (*_RANGES, "solver")}
+        cur.update(new)
+        if cur["solver"] not in SOLVERS:
+            return SetParametersResult(
+                successful=False, reason=f"solver must be one of {', '.join(SOLVERS)}"
+            )
+        if cur["min_wheel_speed"] > cur["max_wheel_speed"]:
+            return SetParametersResult(
+                successful=False, reason="min_wheel_speed must not exceed max_wheel_speed"
+            )
+        if cur["period"] >= cur["horizon"]:
+            return SetParametersResult(successful=False, reason="period must be below horizon")
+        if set(new) & (_STRUCTURAL | {"period", "goal_tolerance", "robot_radius"}):
+            self._rebuild = True
+        return SetParametersResult(successful=True)
+
+    def _make_planner(self) -> RecedingHorizonPlanner:
+        robot = Robot(
+            radius=self._p("robot_radius"),
+            wheel_separation=self._p("wheel_separation"),
+            max_wheel_speed=self._p("max_wheel_speed"),
+            min_wheel_speed=self._p("min_wheel_speed"),
+        )
+        cfg = RHCConfig(
+            period=self._p("period"),
+            goal_tolerance=self._p("goal_tolerance"),
+            ocp=OCPConfig(horizon=self._p("horizon"), solver=self._p("solver")),
+        )
+        planner = RecedingHorizonPlanner(robot, cfg)
+        planner.ocp.warm_up()
+        return planner
+
+    # -- inputs --------------------------------------------------------------------------------
+
+    def _now(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _on_pose(self, msg: PoseStamped) -> None:
+        xyt = pose_to_xytheta(msg)
+        if not all(math.isfinite(v) for v in xyt):
+            self.status.set(PlannerStatus.INVALID_INPUT, "robot_pose has a NaN or infinite entry")
+            return
+        with self._lock:
+            self._pose = xyt
+            self._pose_time = self._now()
+
+    def _on_sets(self, msg: FeasibleSetArray) -> None:
+        if msg.status != FeasibleSetArray.STATUS_OK or not msg.sets:
+            with self._lock:
+                self._plan, self._plan_id = None, msg.plan_id
+            self.status.set(PlannerStatus.NO_PLAN, f"global plan status {msg.status}: no sets")
+            return
+        try:
+            sets = [msg_to_polygon(s) for s in msg.sets]
+        except HierplanError as exc:
+            self.status.set(PlannerStatus.INVALID_INPUT, f"feasible_sets: {exc}")
+            return
+        wps = [(p.x, p.y) for p in msg.waypoints]
+        if len(wps) < 2 or not all(math.isfinite(c) for p in wps for c in p):
+            self.status.set(
+                PlannerStatus.INVALID_INPUT, "feasible_sets: need >= 2 finite waypoints"
+            )
+            return
+        with self._lock:
+            self._plan = (sets, wps)
+            self._plan_id = msg.plan_id
+            self._new_plan = True
+
+    # -- the solve (every period) --------------------------------------------------------------
+
+    def _halt(self, code: int, message: str) -> None:
+        if self._planner is not None:
+            self._planner.halt()
+        self._halted_reason = (code, message)
+        self.status.set(code, message)
+
+    def _on_solve(self) -> None:
+        now = self._now()
+        with self._lock:
+            pose, pose_time, plan = self._pose, self._pose_time, self._plan
+            new_plan, self._new_plan = self._new_plan, False
+            rebuild, self._rebuild = self._rebuild, False
+        if rebuild or self._planner is None:
+            try:
+                self._planner = self._make_planner()
+            except HierplanError as exc:
+                self._halt(PlannerStatus.INVALID_INPUT, f"parameters: {exc}")
+                return
+            if abs(self._solve_timer.timer_period_ns * 1e-9 - self._p("period")) > 1e-9:
+                self._solve_timer.cancel()
+                self._solve_timer = self.create_timer(
+                    self._p("period"), self._on_solve, callback_group=self._solve_group
+                )
+            new_plan = plan is not None
+        planner = self._planner
+        if plan is None:
+            self._halt(PlannerStatus.NO_PLAN, "no feasible sets received")
+            return
+        if new_plan:
+            try:
+                planner.set_plan(plan[0], plan[1])
+            except HierplanError as exc:
+                self._halt(PlannerStatus.INVALID_INPUT, f"feasible_sets: {exc}")
+                return
+        if pose is None or pose_time is None:
+            self._halt(PlannerStatus.NO_POSE, "no robot_pose received yet")
+            return
+        age = now - pose_time
+        if age > self._p("pose_timeout"):
+            self._halt(PlannerStatus.STALE_INPUT, f"robot_pose is {age:.2f} s old")
+            return
+        self._halted_reason = None
+        try:
+            rep = planner.step(now, pose)
+        except HierplanError as exc:
+            self._halt(PlannerStatus.INVALID_INPUT, str(exc))
+            return
+        if rep.state is PlannerState.GOAL_REACHED:
+            self.status.set(PlannerStatus.GOAL_REACHED, rep.message)
+        elif rep.state in (PlannerState.FALLBACK, PlannerState.STOPPING):
+            self.status.set(PlannerStatus.SOLVER_FAILED, rep.message)
+        elif rep.state is PlannerState.NO_PLAN:
+            self.status.set(PlannerStatus.NO_PLAN, rep.message)
+        else:
+            self.status.set(PlannerStatus.OK, "following the plan")
+        traj = planner.trajectory
+        if traj is None or rep.solve_ms == 0.0:
+            return  # nothing was solved this period (e.g. goal reached)
+        out = BSplineTrajectory()
+        out.header.stamp = self.get_clock().now().to_msg()
+        out.header.frame_id = "map"
+        sec = math.floor(traj.start_time)
+        out.start_time = Time(sec=int(sec), nanosec=round((traj.start_time - sec) * 1e9) % 10**9)
+        out.degree = traj.basis.degree
+        out.knots = [float(k) for k in traj.basis.knots]
+        out.control_points = [Point(x=float(x), y=float(y), z=0.0) for x, y in traj.control_points]
+        out.horizon = float(traj.basis.horizon)
+        out.solver_status = {
+            PlannerState.OK: BSplineTrajectory.SOLVER_OK,
+            PlannerState.FALLBACK: BSplineTrajectory.SOLVER_FALLBACK,
+            PlannerState.STOPPING: BSplineTrajectory.SOLVER_STOPPING,
+        }.get(rep.state, BSplineTrajectory.SOLVER_OK)
+        out.iterations = max(0, rep.iterations)
+        out.solve_time = rep.solve_ms * 1e-3
+        self._traj_pub.publish(out)
+
+    # -- wheel commands (command_rate Hz) ------------------------------------------------------
+
+    def _on_command(self) -> None:
+        now = self._now()
+        ul, ur = 0.0, 0.0
+        planner = self._planner
+        with self._lock:
+            pose_time = self._pose_time
+        stale = pose_time is None or now - pose_time > self._p("pose_timeout")
+        if planner is not None and self._halted_reason is None and not stale:
+            ul, ur = planner.command(now)
+        elif stale and pose_time is not None and planner is not None:
+            # Between solves: stop at once, the next solve reports STALE_INPUT.
+            planner.halt()
+        self.publish_wheels(ul, ur)
+
+    def publish_wheels(self, left: float, right: float) -> None:
+        """Publish one WheelSpeeds command (m/s)."""
+        msg = WheelSpeeds()
+        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.header.frame_id = "base_link"
+        msg.left, msg.right = float(left), float(right)
+        self._cmd_pub.publish(msg)
+
+    def on_shutdown(self) -> None:
+        """Leave the robot stopped."""
+        try:
+            for _ in range(3):
+                self.publish_wheels(0.0, 0.0)
+                time.sleep(0.01)
+        except Exception:  # the context may already be shutting down
+            pass
+
+
+def main(args: list[str] | None = None) -> None:
+    """Entry point of ``ros2 run hierplan_mid rhc_planner``."""
+    run_node(RhcPlannerNode, args, threads=3)
+
+
+if __name__ == "__main__":
+    main()

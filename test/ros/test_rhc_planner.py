@@ -1,0 +1,142 @@
+"""rhc_planner over real DDS: a plan and poses in, bounded wheel commands and trajectories out;
+a stale pose stops the wheels with STALE_INPUT; a plan with no sets means NO_PLAN."""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import Any
+
+import pytest
+
+from hierplan.ros.convert import polygon_to_msg, pose_stamped, xy_points
+from hierplan.ros.qos import COMMAND, LATCHED, POSE, STATUS, TRAJECTORY
+from test.core.trajectory.worlds import L_SETS, L_WAYPOINTS
+from test.harness import Graph, Probe
+
+pytestmark = pytest.mark.ros
+
+MAX = 0.1524
+
+
+def _plan_msg(probe: Probe, status: int = 0) -> Any:
+    from hierplan_msgs.msg import FeasibleSetArray
+
+    msg = FeasibleSetArray()
+    msg.header.stamp = probe.node.get_clock().now().to_msg()
+    msg.header.frame_id = "map"
+    msg.plan_id = 1
+    msg.planner = "test/l-corridor"
+    if status == 0:
+        msg.sets = [polygon_to_msg(s, i) for i, s in enumerate(L_SETS)]
+        msg.waypoints = xy_points(L_WAYPOINTS)
+    msg.status = status
+    return msg
+
+
+def _start(graph: Graph, probe: Probe, **params: Any) -> None:
+    graph.start_node(
+        "rhc_planner", "hierplan_mid", "rhc_planner", params={"pose_timeout": 0.5, **params}
+    )
+    probe.wait_for_publisher("/wheel_speeds", timeout=30.0)
+
+
+def test_plans_and_commands_within_the_wheel_limits_then_stops_on_a_stale_pose(
+    graph: Graph, probe: Probe
+) -> None:
+    from geometry_msgs.msg import PoseStamped
+
+    from hierplan_msgs.msg import BSplineTrajectory, FeasibleSetArray, PlannerStatus, WheelSpeeds
+
+    _start(graph, probe)
+    sets_pub = probe.node.create_publisher(FeasibleSetArray, "feasible_sets", LATCHED)
+    pose_pub = probe.node.create_publisher(PoseStamped, "robot_pose", POSE)
+    wheels = probe.subscribe("wheel_speeds", WheelSpeeds, COMMAND)
+    trajs = probe.subscribe("trajectory", BSplineTrajectory, TRAJECTORY)
+    status = probe.subscribe("planner_status", PlannerStatus, STATUS)
+    sets_pub.publish(_plan_msg(probe))
+    feeding = {"on": True}
+
+    def feed() -> None:
+        if feeding["on"]:
+            stamp = probe.node.get_clock().now().to_msg()
+            pose_pub.publish(pose_stamped(0.3, 0.3, math.pi, stamp))  # facing away from the goal
+
+    probe.node.create_timer(0.05, feed)
+    probe.spin_until(lambda: len(trajs) >= 3, 60.0, "3 trajectories")
+    probe.spin_until(lambda: any(w.left > 0 or w.right > 0 for w in wheels), 10.0, "motion")
+    t = trajs[-1]
+    assert t.solver_status == BSplineTrajectory.SOLVER_OK
+    assert t.degree == 3
+    assert len(t.control_points) == len(t.knots) - t.degree - 1
+    assert t.solve_time > 0.0
+    assert math.hypot(t.control_points[0].x - 0.3, t.control_points[0].y - 0.3) < 1e-3
+    n_before = len(wheels)
+    probe.spin_until(lambda: len(wheels) >= n_before + 25, 10.0, "50 Hz commands")
+    for w in wheels:
+        assert 0.0 <= w.left <= MAX + 1e-12
+        assert 0.0 <= w.right <= MAX + 1e-12
+    assert any(s.code == PlannerStatus.OK for s in status)
+
+    # Stop feeding poses: after pose_timeout the wheels must be zero and the status STALE_INPUT.
+    feeding["on"] = False
+    t0 = time.monotonic()
+    probe.spin_until(
+        lambda: any(s.code == PlannerStatus.STALE_INPUT for s in status), 10.0, "STALE_INPUT"
+    )
+    assert time.monotonic() - t0 >= 0.3
+    k = len(wheels)
+    probe.spin_until(lambda: len(wheels) >= k + 10, 5.0, "commands after the stale pose")
+    assert all(w.left == 0.0 and w.right == 0.0 for w in wheels[k:])
+
+
+def test_no_plan_means_zero_wheels_and_no_plan_status(graph: Graph, probe: Probe) -> None:
+    from geometry_msgs.msg import PoseStamped
+
+    from hierplan_msgs.msg import FeasibleSetArray, PlannerStatus, WheelSpeeds
+
+    _start(graph, probe)
+    sets_pub = probe.node.create_publisher(FeasibleSetArray, "feasible_sets", LATCHED)
+    pose_pub = probe.node.create_publisher(PoseStamped, "robot_pose", POSE)
+    wheels = probe.subscribe("wheel_speeds", WheelSpeeds, COMMAND)
+    status = probe.subscribe("planner_status", PlannerStatus, STATUS)
+    sets_pub.publish(_plan_msg(probe, status=FeasibleSetArray.STATUS_UNREACHABLE))
+    probe.node.create_timer(
+        0.05,
+        lambda: pose_pub.publish(
+            pose_stamped(0.3, 0.3, 0.0, probe.node.get_clock().now().to_msg())
+        ),
+    )
+    probe.spin_until(lambda: len(wheels) >= 30, 20.0, "30 commands")
+    assert all(w.left == 0.0 and w.right == 0.0 for w in wheels)
+    probe.spin_until(
+        lambda: any(s.code == PlannerStatus.NO_PLAN for s in status), 10.0, "NO_PLAN status"
+    )
+
+
+def test_out_of_range_parameter_is_refused(graph: Graph, probe: Probe) -> None:
+    from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+    from rcl_interfaces.srv import SetParameters
+
+    _start(graph, probe)
+    cli = probe.node.create_client(SetParameters, "/rhc_planner/set_parameters")
+    probe.spin_until(lambda: cli.service_is_ready(), 20.0, "the parameter service")
+
+    def set_param(name: str, value: ParameterValue) -> Any:
+        fut = cli.call_async(SetParameters.Request(parameters=[Parameter(name=name, value=value)]))
+        probe.spin_until(fut.done, 10.0, f"setting {name}")
+        return fut.result().results[0]
+
+    bad = set_param(
+        "max_wheel_speed", ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=-1.0)
+    )
+    assert not bad.successful
+    bad_solver = set_param(
+        "solver", ParameterValue(type=ParameterType.PARAMETER_STRING, string_value="snopt")
+    )
+    assert not bad_solver.successful
+    assert "solver" in bad_solver.reason
+    ok = set_param(
+        "goal_tolerance", ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=0.1)
+    )
+    assert ok.successful
