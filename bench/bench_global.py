@@ -86,19 +86,22 @@ def random_world(
 
 def time_stages(worlds: list[World], repeats: int) -> dict[str, Any]:
     """Median time per stage (ms) over worlds x repeats, funnel method; plus sizes."""
-    samples: dict[str, list[float]] = {k: [] for k in (*STAGES, "cpu")}
+    samples: dict[str, list[float]] = {k: [] for k in (*STAGES, "cpu", "replan")}
     tris: list[int] = []
     statuses: list[str] = []
     for world in worlds:
-        plan_known(world)  # warm caches (imports, allocator)
+        plan_known(world, cache=False)  # warm up (imports, allocator)
         for _ in range(repeats):
             c0 = time.process_time()
-            plan = plan_known(world)
+            plan = plan_known(world, cache=False)
             # CPU time of this process: what the planner costs without the other engineers'
             # processes competing for the two cores (wall time is what a caller waits).
             samples["cpu"].append(1e3 * (time.process_time() - c0))
             for k in STAGES:
                 samples[k].append(plan.timing_ms[k])
+            # A replan on the same map (new start or goal): C-space and mesh come from the cache.
+            plan_known(world)
+            samples["replan"].append(plan_known(world).timing_ms["total"])
         statuses.append(plan.status)
         tris.append(len(plan.triangulation) if plan.triangulation is not None else 0)
     out: dict[str, Any] = {k: statistics.median(v) for k, v in samples.items()}
@@ -112,7 +115,7 @@ def time_stages(worlds: list[World], repeats: int) -> dict[str, Any]:
 
 def path_ratios(count: int, rng: np.random.Generator) -> dict[str, Any]:
     """Path length / visibility-graph optimum, per method, over ``count`` random worlds."""
-    ratios: dict[str, list[float]] = {"funnel": [], "centroid": []}
+    ratios: dict[str, list[float]] = {"funnel": [], "funnel-weighted": [], "centroid": []}
     skipped = 0
     for _ in range(count):
         world = random_world(int(rng.integers(4, 13)), rng, PAPER.field_size)
@@ -133,7 +136,12 @@ def path_ratios(count: int, rng: np.random.Generator) -> dict[str, Any]:
             if not cand.collisions():
                 world = cand
                 break
-        plans = {m: plan_known(world, m) for m in ratios}
+        plans = {
+            "funnel": plan_known(world, "funnel"),
+            # The search large maps get by default (weighted A*, no certification).
+            "funnel-weighted": plan_known(world, "funnel", certify=False),
+            "centroid": plan_known(world, "centroid"),
+        }
         if not all(p.ok for p in plans.values()):
             skipped += 1
             continue
@@ -184,13 +192,13 @@ def main(argv: list[str]) -> None:
     print(
         "| obstacles | world | field (m) | triangles | C-space | triangulation | search | feasible sets | total (median) | total p95 |"
     )
-    print("|---:|---|---|---:|---:|---:|---:|---:|---:|---:|---:|")
+    print("|---:|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     for r in rows:
         print(
             f"| {r['obstacles']} | {r['world']} | {r['field'][0]:.1f} x {r['field'][1]:.1f} | "
             f"{r['triangles']} | {r['cspace']:.2f} | {r['triangulation']:.2f} | {r['search']:.2f} | "
             f"{r['feasible_sets']:.2f} | **{r['total']:.2f}** | {r['total_p95']:.2f} | "
-            f"{r['cpu']:.2f} |"
+            f"{r['cpu']:.2f} | {r['replan']:.2f} |"
         )
     print("\n(times in ms: wall clock per stage, median; total CPU = this process's CPU time)\n")
     print(
@@ -199,7 +207,7 @@ def main(argv: list[str]) -> None:
     )
     print("| method | median | p95 | max | mean |")
     print("|---|---:|---:|---:|---:|")
-    for m in ("centroid", "funnel"):
+    for m in ("centroid", "funnel", "funnel-weighted"):
         q = ratio[m]
         print(f"| {m} | {q['median']:.4f} | {q['p95']:.4f} | {q['max']:.4f} | {q['mean']:.4f} |")
     result = {

@@ -9,9 +9,12 @@ no path), only for programming errors such as an unknown method name.
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import json
 import math
+import threading
 import time
+from collections import OrderedDict
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -119,6 +122,43 @@ def _describe_blockers(cs: CSpace, label: str, p: tuple[float, float], ids: tupl
     )
 
 
+_CACHE_SIZE = 4
+_cache: OrderedDict[bytes, tuple[CSpace, Triangulation]] = OrderedDict()
+_cache_lock = threading.Lock()
+
+
+def _map_key(world: World, tolerance: float) -> bytes:
+    """A digest of everything the C-space and triangulation depend on."""
+    h = hashlib.blake2b(digest_size=16)
+    h.update(
+        np.array([*world.field_size, world.robot.radius, tolerance], dtype=np.float64).tobytes()
+    )
+    for o in world.obstacles:
+        h.update(np.int64(o.vertices.shape[0]).tobytes())
+        h.update(np.ascontiguousarray(o.vertices, dtype=np.float64).tobytes())
+    return h.digest()
+
+
+def _cache_get(key: bytes | None) -> tuple[CSpace, Triangulation] | None:
+    if key is None:
+        return None
+    with _cache_lock:
+        hit = _cache.get(key)
+        if hit is not None:
+            _cache.move_to_end(key)
+        return hit
+
+
+def _cache_put(key: bytes | None, cs: CSpace, tri: Triangulation) -> None:
+    if key is None:
+        return
+    with _cache_lock:
+        _cache[key] = (cs, tri)
+        _cache.move_to_end(key)
+        while len(_cache) > _CACHE_SIZE:
+            _cache.popitem(last=False)
+
+
 def _maybe_in_collision(world: World) -> bool:
     """Cheap vectorised pre-check of :meth:`World.collisions` (which loops in Python)."""
     r = world.robot.radius
@@ -144,6 +184,8 @@ def plan_known(
     method: str = "funnel",
     tolerance: float = DEFAULT_TOLERANCE,
     grow_sets: bool = True,
+    certify: bool | None = None,
+    cache: bool = True,
 ) -> GlobalPlan:
     """Plan from ``world.start`` to ``world.goal`` among ``world.obstacles``.
 
@@ -152,6 +194,10 @@ def plan_known(
         method: ``"funnel"`` (default) or ``"centroid"`` (the paper's).
         tolerance: the most (m) the polygonal grown obstacles may exceed the exact ones.
         grow_sets: grow the feasible sets with neighbouring free triangles.
+        certify: funnel search mode (see :func:`search_funnel`): None picks by map size.
+        cache: reuse the C-space and triangulation of a recent call with the same field, robot
+            radius, tolerance and obstacles (a replan for a new start or goal then costs only
+            the search and the feasible sets; the cspace and triangulation times read ~0).
 
     Returns:
         A :class:`GlobalPlan`; ``status`` is ``"invalid_world"`` when the start or goal is in
@@ -181,8 +227,14 @@ def plan_known(
         problems = world.collisions()  # the exact test, with messages
         if problems:
             return done(STATUS_INVALID_WORLD, "; ".join(problems))
+    key = _map_key(world, tolerance) if cache else None
+    cached = _cache_get(key)
     try:
-        cs = build_cspace(world.field_size, world.obstacles, world.robot.radius, tolerance)
+        cs = (
+            cached[0]
+            if cached is not None
+            else build_cspace(world.field_size, world.obstacles, world.robot.radius, tolerance)
+        )
     except PlanningError as exc:
         return done(STATUS_INVALID_WORLD, str(exc))
     t1 = time.perf_counter()
@@ -193,10 +245,11 @@ def plan_known(
         if not bool(shapely.intersects_xy(cs.free, *p)):
             return done(STATUS_INVALID_WORLD, _describe_blockers(cs, label, p, ids), cspace=cs)
     try:
-        tri = triangulate(cs.free)
+        tri = cached[1] if cached is not None else triangulate(cs.free)
         _ = tri.as_lists  # the list views the search and Algorithm A use: part of this stage
     except PlanningError as exc:
         return done(STATUS_INVALID_WORLD, f"triangulation failed: {exc}", cspace=cs)
+    _cache_put(key, cs, tri)
     t2 = time.perf_counter()
     timing["triangulation"] = 1e3 * (t2 - t1)
     ts, tg = tri.locate(start), tri.locate(goal)
@@ -208,8 +261,11 @@ def plan_known(
             cspace=cs,
             triangulation=tri,
         )
-    search = search_funnel if method == "funnel" else search_centroid
-    res: SearchResult | None = search(tri, start, goal, ts, tg)
+    res: SearchResult | None = (
+        search_funnel(tri, start, goal, ts, tg, certify=certify)
+        if method == "funnel"
+        else search_centroid(tri, start, goal, ts, tg)
+    )
     t3 = time.perf_counter()
     timing["search"] = 1e3 * (t3 - t2)
     if res is None:

@@ -209,7 +209,7 @@ def _dedupe(p: FloatArray) -> FloatArray:
 
 
 #: Up to this many triangles the default funnel search certifies its channel (TA* bounds).
-CERTIFY_MAX_TRIANGLES = 2500
+CERTIFY_MAX_TRIANGLES = 1000
 
 
 class _Node:

@@ -209,3 +209,19 @@ def test_json_has_exactly_the_documented_shape() -> None:
     assert all(len(p) == 2 for p in d["waypoints"])
     assert all(len(p) == 2 for s in d["feasible_sets"] for p in s)
     assert d["timing_ms"]["total"] >= d["timing_ms"]["search"] >= 0.0
+
+
+def test_replans_on_the_same_map_reuse_the_mesh_and_a_changed_map_does_not() -> None:
+    a = plan_known(PAPER)
+    moved = dataclasses.replace(PAPER, start=(0.3, 1.8, 0.0))
+    b = plan_known(moved)
+    assert b.triangulation is a.triangulation  # same map: cached
+    assert_valid_plan(moved, b)
+    assert b.path_length == pytest.approx(plan_known(moved, cache=False).path_length)
+    shifted = ConvexPolygon.from_vertices(PAPER.obstacles[0].vertices + np.array([0.0, 0.01]))
+    changed = dataclasses.replace(PAPER, obstacles=(shifted, *PAPER.obstacles[1:]))
+    c = plan_known(changed)
+    assert c.triangulation is not a.triangulation
+    assert_valid_plan(changed, c)
+    bigger = dataclasses.replace(PAPER, robot=Robot(radius=0.1))
+    assert plan_known(bigger).cspace is not a.cspace
