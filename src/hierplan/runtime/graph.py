@@ -134,7 +134,14 @@ def scenario_graph(cfg: GraphConfig, root: Path | None = None) -> list[NodeSpec]
             "mode": "unknown" if cfg.unknown else "known",
             "robot_radius": r.radius,
         },
-        "rhc_planner": {"world_file": world_arg},
+        "rhc_planner": {
+            "robot_radius": float(r.radius),
+            "wheel_separation": float(r.wheel_separation),
+            "max_wheel_speed": float(r.max_wheel_speed),
+            "min_wheel_speed": float(r.min_wheel_speed),
+            # The paper's horizons: T = 4 s on the known map, 5 s on the unknown one.
+            "horizon": 5.0 if cfg.unknown else 4.0,
+        },
     }
     if cfg.unknown and world.unknown is not None:
         # The grid of the paper's unknown-map experiment: cells of field width / grid columns.
