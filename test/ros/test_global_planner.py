@@ -223,3 +223,71 @@ def test_unknown_mode_plans_through_the_registry(graph: Graph, probe: Probe) -> 
     assert msg.planner.startswith("unknown/")
     assert msg.sets
     assert np.allclose(_xy(msg.waypoints)[0], START, atol=1e-6)
+
+
+def test_parameters_are_validated_and_a_method_change_replans(graph: Graph, probe: Probe) -> None:
+    from rclpy.parameter import Parameter
+    from rclpy.parameter_client import AsyncParameterClient
+
+    sets, _, _, _ = _subscribe(probe)
+    node = graph.start_node(
+        "global_planner", "hierplan_global", "global_planner", params={"world_file": "paper_known"}
+    )
+    _wait(probe, node, lambda: bool(sets), "the first plan")
+    client = AsyncParameterClient(probe.node, "/global_planner")
+    probe.spin_until(lambda: client.services_are_ready(), 20.0, "the parameter services")
+
+    def set_params(*params: Parameter) -> list[Any]:
+        future = client.set_parameters(list(params))
+        probe.spin_until(future.done, 20.0, "set_parameters")
+        return list(future.result().results)
+
+    bad = set_params(Parameter("method", value="dijkstra"))
+    assert not bad[0].successful
+    assert "method must be one of" in bad[0].reason
+    out_of_range = set_params(Parameter("corridor_tolerance", value=-1.0))
+    assert not out_of_range[0].successful
+    assert set_params(Parameter("method", value="centroid"))[0].successful
+    _wait(probe, node, lambda: sets[-1].planner == "known/centroid", "a centroid replan")
+    _check_plan(sets[-1], START, GOAL)
+
+
+_NO_GRID = """
+import sys
+
+
+class _BlockGrid:
+    # Hide hierplan.grid, as on an installation without the unknown-map planner.
+    def find_spec(self, name, path=None, target=None):
+        if name == "hierplan.grid" or name.startswith("hierplan.grid."):
+            raise ImportError("hierplan.grid hidden by the test")
+        return None
+
+
+sys.meta_path.insert(0, _BlockGrid())
+from hierplan_global.global_planner import main
+
+main(sys.argv)
+"""
+
+
+def test_unknown_mode_without_its_planner_reports_invalid_input(
+    graph: Graph, probe: Probe, tmp_path: Any
+) -> None:
+    _, _, _, status_t, _, _ = _msgs()
+    _, _, _, status = _subscribe(probe)
+    script = tmp_path / "no_grid.py"
+    script.write_text(_NO_GRID)
+    args = ["--ros-args", "-r", "__node:=global_planner", "-p", "mode:=unknown"]
+    node = graph.python("global_planner", script, *args, "-p", "world_file:=paper_known")
+    _wait(
+        probe,
+        node,
+        lambda: any(
+            s.code == status_t.INVALID_INPUT and "'unknown' not available" in s.message
+            for s in status
+        ),
+        "INVALID_INPUT for the missing planner",
+    )
+    _spin_for(probe, 0.5)
+    assert node.running
