@@ -9,7 +9,7 @@ reported as INVALID_INPUT. A step that would make the robot disc touch an obstac
 edge is not taken: the motors stop and COLLISION is reported.
 
 Time: messages are stamped with the physics time, which starts at the wall time of start. With
-``time_scale`` = 1 the physics runs at wall-clock speed (catching up when late). Otherwise the emulator owns simulated time: it publishes ``/clock`` advancing
+``time_scale`` = 1 the physics runs at wall-clock speed (a late loop catches up in batches). Otherwise the emulator owns simulated time: it publishes ``/clock`` advancing
 ``time_scale`` times as fast as the wall clock (the other nodes run with ``use_sim_time:=true``)
 and stamps its messages with that time.
 
@@ -67,6 +67,18 @@ _READ_ONLY = "read at start"
 def _stamp(seconds: float) -> TimeMsg:
     sec = math.floor(seconds)
     return TimeMsg(sec=int(sec), nanosec=min(int((seconds - sec) * 1e9), 999_999_999))
+
+
+class _LockedStatus:
+    """StatusPublisher made safe for this node's several threads (executor, Ice, worker)."""
+
+    def __init__(self, node: Any) -> None:
+        self._pub = StatusPublisher(node)
+        self._lock = threading.Lock()
+
+    def set(self, code: int, message: str = "") -> None:
+        with self._lock:
+            self._pub.set(code, message)
 
 
 class QwerkEmulator(Node):
@@ -179,7 +191,7 @@ class QwerkEmulator(Node):
             Path(log_path).parent.mkdir(parents=True, exist_ok=True)
             self._log = open(log_path, "a", buffering=1)  # noqa: SIM115 - closed in on_shutdown
 
-        self._status = StatusPublisher(self)
+        self._status = _LockedStatus(self)
         self._pose_pub = self.create_publisher(PoseStamped, "ground_truth_pose", POSE)
         self._wheel_pub = self.create_publisher(WheelSpeeds, "applied_wheel_speeds", POSE)
         self._clock_pub = (
@@ -241,34 +253,46 @@ class QwerkEmulator(Node):
     # ----- physics loop -------------------------------------------------------------------------
 
     def _run(self) -> None:
+        """Step the physics on schedule: step k (sim time k*dt) is due at wall k*dt/time_scale.
+
+        A late loop runs the overdue steps back to back and publishes once per batch, so
+        simulated time keeps pace with the wall clock on a loaded machine while the publishing
+        rate degrades. More than 1 s of simulated time behind, the backlog is dropped (warned).
+        """
         dt, scale = self._dt, self._time_scale
         sim_base = time.time()  # simulated time starts at the wall time of start
-        next_wall = time.monotonic()
+        wall0 = time.monotonic()
+        steps = 0
+        batch = max(1, round(0.1 / dt))  # at most 0.1 s of simulated time per publish
         while not self._stop.is_set():
+            n = int((time.monotonic() - wall0) * scale / dt) - steps
+            if n <= 0:
+                self._stop.wait(wall0 + (steps + 1) * dt / scale - time.monotonic())
+                continue
+            if n * dt > 1.0:
+                self.get_logger().warning(
+                    f"physics {n * dt:.2f} s of simulated time behind; dropping the backlog",
+                    throttle_duration_sec=5.0,
+                )
+                wall0 += (n - batch) * dt / scale
+                n = batch
+            n = min(n, batch)
             with self._lock:
-                result = self._model.advance(dt)
+                results = [self._model.advance(dt) for _ in range(n)]
                 sim = sim_base + self._model.time
+            steps += n
             try:
-                self._publish(result, sim)
+                for r in results:
+                    self._react(r)
+                self._publish(results[-1], sim)
             except Exception as exc:  # the context is shutting down: stop quietly
-                if not self._stop.is_set():
+                if not self._stop.is_set() and self.context.ok():
                     self.get_logger().error(f"publish failed: {exc}")
                 return
-            next_wall += dt / scale
-            delay = next_wall - time.monotonic()
-            if delay < -1.0:
-                # Far behind (a loaded machine): give up catching up rather than burst; simulated
-                # time then lags the wall clock by the lost interval.
-                self.get_logger().warning(
-                    f"physics {-delay:.2f} s behind the wall clock", throttle_duration_sec=5.0
-                )
-                next_wall = time.monotonic()
-            elif delay > 0:
-                self._stop.wait(delay)
 
     def _publish(self, result: Any, sim: float) -> None:
         # Stamps are the physics time, so poses and their stamps agree exactly even when the
-        # loop runs late; at time_scale 1 that is the wall clock (as long as it keeps up).
+        # loop runs late; at time_scale 1 that is the wall clock.
         stamp = _stamp(sim)
         if self._clock_pub is not None:
             self._clock_pub.publish(Clock(clock=stamp))
@@ -278,6 +302,9 @@ class QwerkEmulator(Node):
         wheels.header.stamp = stamp
         wheels.header.frame_id = "base_link"
         self._wheel_pub.publish(wheels)
+
+    def _react(self, result: Any) -> None:
+        """Report a motor timeout or the start and end of a collision (once each)."""
         if result.timed_out:
             self._stale = True
             self._status.set(

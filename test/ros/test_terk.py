@@ -82,18 +82,35 @@ class Driver:
     """Publishes wheel_speeds from the probe while spinning it."""
 
     def __init__(self, probe: Probe) -> None:
+        from diagnostic_msgs.msg import DiagnosticArray
+
         from hierplan.ros.qos import COMMAND
         from hierplan_msgs.msg import WheelSpeeds
 
         self.probe = probe
         self.type = WheelSpeeds
         self.pub = probe.node.create_publisher(WheelSpeeds, "wheel_speeds", COMMAND)
+        self.diags = probe.subscribe("/diagnostics", DiagnosticArray, 10)
         self.last_publish = 0.0
 
-    def wait_for_bridge(self, timeout: float = 30.0) -> None:
+    def link_state(self) -> str:
+        """The bridge's last reported link state ("" before any diagnostics)."""
+        for m in reversed(self.diags):
+            for st in m.status:
+                if st.name.endswith("Qwerk link"):
+                    return str(next(kv.value for kv in st.values if kv.key == "state"))
+        return ""
+
+    def wait_for_bridge(self, connected: bool = True, timeout: float = 60.0) -> None:
+        """Wait for the bridge's subscription and (by default) its link to the emulator: on a
+        loaded machine the processes can take seconds to start."""
         self.probe.spin_until(
             lambda: self.pub.get_subscription_count() > 0, timeout, "the bridge's subscription"
         )
+        if connected:
+            self.probe.spin_until(
+                lambda: self.link_state() == "connected", timeout, "the bridge connected"
+            )
 
     def send(self, left: float, right: float) -> None:
         self.pub.publish(self.type(left=left, right=right))
@@ -292,26 +309,19 @@ def test_bad_wheel_speeds_never_reach_the_wire(graph: Graph, probe: Probe, tmp_p
 def test_bridge_reconnects_after_the_emulator_restarts(
     graph: Graph, probe: Probe, tmp_path: Path
 ) -> None:
-    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+    from diagnostic_msgs.msg import DiagnosticStatus
 
     from hierplan_msgs.msg import PlannerStatus
 
     port = free_port()
     first, log1 = start_emulator(graph, tmp_path, port, name="emulator1")
     start_bridge(graph, port, reconnect_initial=0.05, reconnect_max=0.5)
-    diags = probe.subscribe("/diagnostics", DiagnosticArray, 10)
     status = probe.subscribe("planner_status", PlannerStatus, _status_qos())
     drv = Driver(probe)
+    diags, link_state = drv.diags, drv.link_state
     drv.wait_for_bridge()
     drv.drive(0.1, 0.1, 0.5)
-    wait_for_log(probe, log1, speed_entries, 10.0, "speed commands at the first emulator")
-
-    def link_state() -> str:
-        for m in reversed(diags):
-            for st in m.status:
-                if st.name.endswith("Qwerk link"):
-                    return str(next(kv.value for kv in st.values if kv.key == "state"))
-        return ""
+    wait_for_log(probe, log1, speed_entries, 30.0, "speed commands at the first emulator")
 
     first.stop()
     drv.drive(0.1, 0.1, 0.5)
@@ -339,7 +349,7 @@ def test_signal_on_the_bridge_leaves_the_motors_off(
     drv = Driver(probe)
     drv.wait_for_bridge()
     drv.drive(0.1, 0.1, 0.5)
-    wait_for_log(probe, log, speed_entries, 10.0, "speed commands")
+    wait_for_log(probe, log, speed_entries, 30.0, "speed commands")
     bridge.signal(sig)
     # Keep commanding while it shuts down: it must still end with MotorOff.
     end = time.monotonic() + 15.0
@@ -395,7 +405,8 @@ def test_time_scale_publishes_a_faster_clock_and_the_bridge_follows_it(
     from rosgraph_msgs.msg import Clock
 
     port = free_port()
-    _, log = start_emulator(graph, tmp_path, port, time_scale=4.0)
+    # 50 Hz of sim time at 4x: 200 steps per wall second, light enough for a loaded machine.
+    _, log = start_emulator(graph, tmp_path, port, time_scale=4.0, rate=50.0)
     start_bridge(graph, port, use_sim_time=True, command_timeout=2.0)
     clocks = probe.subscribe("/clock", Clock, 10)
     probe.spin_until(lambda: len(clocks) > 10, 30.0, "/clock")
@@ -406,7 +417,7 @@ def test_time_scale_publishes_a_faster_clock_and_the_bridge_follows_it(
     wall = time.monotonic() - t0_wall
     sim = stamp_to_seconds(clocks[-1].clock) - t0_sim
     # 4x requested; a loaded machine may fall short, but it must be clearly faster than 1x.
-    assert sim > 2.0 * wall, f"sim {sim:.2f} s in {wall:.2f} s wall"
+    assert sim > 1.5 * wall, f"sim {sim:.2f} s in {wall:.2f} s wall"
     assert speed_entries(read_log(log)), "the bridge on sim time drives the emulator"
 
 

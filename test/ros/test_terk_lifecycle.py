@@ -3,6 +3,7 @@ emulator's refusal of out-of-range commands -- real DDS and real Ice on loopback
 
 from __future__ import annotations
 
+import time
 from pathlib import Path
 from typing import Any
 
@@ -37,30 +38,25 @@ def _change_state(probe: Probe, client: Any, transition: int) -> bool:
 def test_lifecycle_configure_connects_activate_drives_deactivate_stops(
     graph: Graph, probe: Probe, tmp_path: Path
 ) -> None:
-    from diagnostic_msgs.msg import DiagnosticArray
     from lifecycle_msgs.msg import Transition
     from lifecycle_msgs.srv import ChangeState
 
     port = free_port()
     _, log = start_emulator(graph, tmp_path, port)
     start_bridge(graph, port, autostart=False)
-    diags = probe.subscribe("/diagnostics", DiagnosticArray, 10)
     client = probe.node.create_client(ChangeState, "/terk_bridge/change_state")
-    probe.spin_until(client.service_is_ready, 30.0, "the bridge's lifecycle service")
+    probe.spin_until(client.service_is_ready, 60.0, "the bridge's lifecycle service")
     drv = Driver(probe)
-    drv.wait_for_bridge()
-
-    def state() -> str:
-        if not diags:
-            return ""
-        return str(next(kv.value for kv in diags[-1].status[0].values if kv.key == "state"))
+    state = drv.link_state
+    drv.wait_for_bridge(connected=False)
+    probe.wait_for_publisher("/ground_truth_pose", 60.0)  # the emulator is up
 
     # Unconfigured: no connection, nothing sent.
     drv.drive(0.1, 0.1, 0.5)
     assert read_log(log) == []
     # Configured: connected, but inactive -- still nothing driven.
     assert _change_state(probe, client, Transition.TRANSITION_CONFIGURE)
-    probe.spin_until(lambda: state() == "connected", 15.0, "diagnostics: connected")
+    probe.spin_until(lambda: state() == "connected", 30.0, "diagnostics: connected")
     drv.drive(0.1, 0.1, 0.5)
     assert speed_entries(read_log(log)) == []
     # Active: driving.
@@ -77,7 +73,7 @@ def test_lifecycle_configure_connects_activate_drives_deactivate_stops(
     assert len(speed_entries(read_log(log))) == n
     # Cleanup: MotorOff, communicator gone.
     assert _change_state(probe, client, Transition.TRANSITION_CLEANUP)
-    probe.spin_until(lambda: state() == "unconfigured", 15.0, "diagnostics: unconfigured")
+    probe.spin_until(lambda: state() == "unconfigured", 30.0, "diagnostics: unconfigured")
     assert read_log(log)[-1]["off"]
 
 
@@ -181,8 +177,10 @@ def test_emulated_firmware_watchdog_stops_a_killed_bridge(
     wheels = probe.subscribe("applied_wheel_speeds", WheelSpeeds, POSE)
     drv = Driver(probe)
     drv.wait_for_bridge()
-    drv.drive(0.1, 0.1, 1.0)
-    probe.spin_until(lambda: bool(wheels) and wheels[-1].left > 0.05, 10.0, "the robot moving")
+    deadline = time.monotonic() + 30.0
+    while not (wheels and wheels[-1].left > 0.05):  # keep driving until it moves
+        assert time.monotonic() < deadline, "the robot never moved"
+        drv.drive(0.1, 0.1, 0.1)
     bridge.signal(signal.SIGKILL)
     bridge.proc.wait(timeout=10.0)
     assert not read_log(log)[-1]["off"], "killed while driving: no MotorOff was sent"
