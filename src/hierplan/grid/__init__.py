@@ -21,6 +21,7 @@ from hierplan.grid.movingai import (
     read_scenarios,
     write_map,
 )
+from hierplan.grid.native import BACKENDS, NativeDStarLite, NativeLPAStar
 from hierplan.grid.occupancy import (
     GridFrame,
     OccupancyGrid,
@@ -31,15 +32,19 @@ from hierplan.grid.occupancy import (
 from hierplan.grid.search import (
     ALGORITHMS,
     DStarLite,
+    IncrementalSearch,
     LPAStar,
     SearchResult,
     astar,
+    incremental_search,
+    resolve_backend,
     shortest_path,
 )
 from hierplan.grid.unknown_planner import UnknownPlanner, UnknownPlannerConfigError
 
 __all__ = [
     "ALGORITHMS",
+    "BACKENDS",
     "HEURISTICS",
     "SQRT2",
     "DStarLite",
@@ -49,9 +54,12 @@ __all__ = [
     "GridFrame",
     "GridGraph",
     "GridQueryError",
+    "IncrementalSearch",
     "LPAStar",
     "LearnedMap",
     "MapFormatError",
+    "NativeDStarLite",
+    "NativeLPAStar",
     "OccupancyGrid",
     "Scenario",
     "ScenarioFormatError",
@@ -62,12 +70,14 @@ __all__ = [
     "check_scenarios",
     "explore",
     "grid_from_world",
+    "incremental_search",
     "parse_map",
     "parse_scenarios",
     "rasterize_obstacles",
     "rasterize_window",
     "read_map",
     "read_scenarios",
+    "resolve_backend",
     "shortest_path",
     "write_map",
 ]

@@ -23,7 +23,13 @@ import numpy as np
 from hierplan.grid.errors import GridError, GridQueryError
 from hierplan.grid.graph import GridGraph
 from hierplan.grid.occupancy import BoolArray, OccupancyGrid
-from hierplan.grid.search import ALGORITHMS, DStarLite, LPAStar, astar
+from hierplan.grid.search import (
+    ALGORITHMS,
+    IncrementalSearch,
+    astar,
+    incremental_search,
+    resolve_backend,
+)
 
 __all__ = ["ExplorationResult", "Explorer", "LearnedMap", "explore"]
 
@@ -65,6 +71,8 @@ class ExplorationResult:
     connectivity: int
     first_plan: list[tuple[int, int]] | None = None
     final_plan: list[tuple[int, int]] | None = None
+    #: The search backend that ran: "native" or "python".
+    backend: str = "python"
 
     @property
     def length(self) -> float:
@@ -86,9 +94,12 @@ class Explorer:
         algorithm: one of :data:`~hierplan.grid.search.ALGORITHMS`.
         heuristic: heuristic name (default octile for 8, manhattan for 4).
         learned: start from this learned map (kept and updated in place) instead of nothing.
+        backend: "auto" (native C kernels when they load), "native" or "python".
 
     Raises:
-        GridQueryError: bad algorithm, connectivity, heuristic or a cell outside the grid.
+        GridQueryError: bad algorithm, backend, connectivity, heuristic or a cell outside
+            the grid.
+        GridError: ``backend="native"`` and the native library is missing.
     """
 
     def __init__(
@@ -102,12 +113,15 @@ class Explorer:
         algorithm: str = "dstar-lite",
         heuristic: str | None = None,
         learned: LearnedMap | None = None,
+        backend: str = "auto",
     ) -> None:
         if algorithm not in ALGORITHMS:
             raise GridQueryError(
                 f"unknown algorithm {algorithm!r} (choose from {', '.join(ALGORITHMS)})"
             )
         self.algorithm = algorithm
+        #: The backend in use: "native" or "python".
+        self.backend = resolve_backend(backend)
         if learned is not None and learned.blocked.shape != (height, width):
             raise GridQueryError(
                 f"learned map is {learned.blocked.shape[1]} x {learned.blocked.shape[0]}, "
@@ -119,11 +133,11 @@ class Explorer:
         self.robot = (int(robot[0]), int(robot[1]))
         self.graph.node(self.goal)
         self.graph.node(self.robot)
-        self._inc: LPAStar | None = None
-        if algorithm == "lpastar":
-            self._inc = LPAStar(self.graph, source=self.goal, target=self.robot)
-        elif algorithm == "dstar-lite":
-            self._inc = DStarLite(self.graph, robot=self.robot, goal=self.goal)
+        self._inc: IncrementalSearch | None = None
+        if algorithm != "astar":
+            self._inc = incremental_search(
+                algorithm, self.graph, self.robot, self.goal, self.backend
+            )
         self._pending: list[int] = []
         self.expansions = 0
         self.searches = 0
@@ -192,7 +206,7 @@ class Explorer:
             return self._plan[self._plan_pos :]
         t0 = time.perf_counter()
         if self._inc is None:
-            res = astar(self.graph, self.robot, self.goal)
+            res = astar(self.graph, self.robot, self.goal, self.backend)
             self.expansions += res.expansions
             path = res.path
         else:
@@ -224,6 +238,7 @@ def explore(
     algorithm: str = "dstar-lite",
     heuristic: str | None = None,
     max_steps: int | None = None,
+    backend: str = "auto",
 ) -> ExplorationResult:
     """Drive a robot from ``start`` to ``goal`` (cells) through ``truth``, unknown at first.
 
@@ -235,9 +250,11 @@ def explore(
         algorithm: "dstar-lite", "lpastar" or "astar" (from scratch at every replan).
         heuristic: heuristic name, default octile (8) or manhattan (4).
         max_steps: stop with status "step_limit" after this many moves (default: 4 x cells).
+        backend: "auto" (native C kernels when they load), "native" or "python".
 
     Raises:
         GridQueryError: start blocked or outside, goal outside, horizon < 1, bad options.
+        GridError: ``backend="native"`` and the native library is missing.
     """
     if int(sensor_horizon) != sensor_horizon or sensor_horizon < 1:
         raise GridQueryError(f"sensor horizon must be an integer >= 1 cell, got {sensor_horizon}")
@@ -257,6 +274,7 @@ def explore(
         connectivity=connectivity,
         algorithm=algorithm,
         heuristic=heuristic,
+        backend=backend,
     )
     tb = truth.blocked
     ex.sense(tb, s, k)
@@ -297,4 +315,5 @@ def explore(
         connectivity=connectivity,
         first_plan=first,
         final_plan=plan,
+        backend=ex.backend,
     )

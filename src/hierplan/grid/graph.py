@@ -81,7 +81,13 @@ class GridGraph:
         # Orthogonal offsets each diagonal move needs free (no corner cutting).
         self._corner = tuple((dx, dy * stride) if dx and dy else (0, 0) for dx, dy in dirs)
         self._free: list[bool] = free.ravel().tolist()
-        self.mask: list[int] = self._masks(free).ravel().tolist()
+        masks = self._masks(free).ravel()
+        self.mask: list[int] = masks.tolist()
+        #: The same move masks as a flat uint8 array (kept in sync by :meth:`set_cells`),
+        #: read by the native kernels (:mod:`hierplan.grid.native`).
+        self.mask_array: np.ndarray = np.ascontiguousarray(masks, dtype=np.uint8)
+        #: Move costs in move order (cells), for the native kernels.
+        self.costs: tuple[float, ...] = costs
         ys, xs = np.divmod(np.arange(self.size), stride)
         self.xs: list[int] = xs.tolist()
         self.ys: list[int] = ys.tolist()
@@ -96,6 +102,10 @@ class GridGraph:
         else:
             table = np.zeros((stride, h + 2))
         self._htable: list[list[float]] = table.tolist()
+        #: The heuristic table as a C-contiguous ``[|dx|, |dy|]`` array (native kernels).
+        self.htable_array: np.ndarray = np.ascontiguousarray(table, dtype=np.float64)
+        #: Cache of :mod:`hierplan.grid.native` for this graph (its ctypes view).
+        self.native_view: object | None = None
 
     def _masks(self, free: BoolArray) -> np.ndarray:
         """Move masks of every padded cell, vectorised (blocked cells get mask 0)."""
@@ -180,6 +190,7 @@ class GridGraph:
             m = self._mask_at(n)
             if m != self.mask[n]:
                 self.mask[n] = m
+                self.mask_array[n] = m
                 changed.append(n)
         return changed
 

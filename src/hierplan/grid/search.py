@@ -13,6 +13,10 @@ iterate the precomputed legal moves of a node.
   moves (a robot) the open list is re-keyed for the new heuristic.
 * :class:`DStarLite` - D* Lite (Koenig, Likhachev): LPA* searching from the goal to the robot,
   with the key modifier ``km`` so the open list never needs re-keying when the robot moves.
+
+Backends: every entry point takes ``backend="auto"|"native"|"python"``. ``native`` runs the
+same algorithms in C (:mod:`hierplan.grid.native`, identical lengths and expansion counts);
+``auto`` uses it when the library loads and these pure-Python versions otherwise.
 """
 
 from __future__ import annotations
@@ -21,10 +25,23 @@ import heapq
 import math
 from dataclasses import dataclass
 
+from hierplan.grid import native as _native
 from hierplan.grid.errors import GridQueryError
 from hierplan.grid.graph import GridGraph
+from hierplan.grid.native import BACKENDS, NativeDStarLite, NativeLPAStar, resolve_backend
 
-__all__ = ["ALGORITHMS", "DStarLite", "LPAStar", "SearchResult", "astar", "shortest_path"]
+__all__ = [
+    "ALGORITHMS",
+    "BACKENDS",
+    "DStarLite",
+    "IncrementalSearch",
+    "LPAStar",
+    "SearchResult",
+    "astar",
+    "incremental_search",
+    "resolve_backend",
+    "shortest_path",
+]
 
 INF = math.inf
 #: Absolute tolerance (cells) for key ties in LPA* / D* Lite termination.
@@ -48,16 +65,28 @@ class SearchResult:
         return self.path is not None
 
 
-def astar(graph: GridGraph, start: tuple[int, int], goal: tuple[int, int]) -> SearchResult:
+def astar(
+    graph: GridGraph, start: tuple[int, int], goal: tuple[int, int], backend: str = "auto"
+) -> SearchResult:
     """A* from ``start`` to ``goal`` (cells ``(col, row)``) on the graph's current cells.
 
+    Args:
+        backend: "auto" (native when the library loads), "native" (C) or "python".
+
     Raises:
-        GridQueryError: start or goal outside the grid.
+        GridQueryError: start or goal outside the grid, unknown backend.
+        GridError: ``backend="native"`` and the native library is missing.
     """
     s = graph.node(start)
     t = graph.node(goal)
+    use_native = resolve_backend(backend) == "native"
     if not graph._free[s] or not graph._free[t]:
         return SearchResult(None, INF, 0)
+    if use_native:
+        nodes_n, length, exp_n = _native.native_astar(graph, s, t)
+        if nodes_n is None:
+            return SearchResult(None, INF, exp_n)
+        return SearchResult(graph.path_cells(nodes_n), length, exp_n)
     n = graph.size
     g = [INF] * n
     parent = [-1] * n
@@ -341,25 +370,66 @@ class DStarLite(LPAStar):
         self._rows, self._cols = self.graph.heuristic_tables(t)
 
 
+#: An incremental search of either backend (same interface).
+IncrementalSearch = LPAStar | NativeLPAStar
+
+
+def incremental_search(
+    algorithm: str,
+    graph: GridGraph,
+    robot: tuple[int, int],
+    goal: tuple[int, int],
+    backend: str = "auto",
+) -> IncrementalSearch:
+    """An LPA* ("lpastar") or D* Lite ("dstar-lite") search from ``goal`` towards ``robot``.
+
+    Raises:
+        GridQueryError: unknown algorithm or backend, a cell outside the grid.
+        GridError: ``backend="native"`` and the native library is missing.
+    """
+    if algorithm not in ("lpastar", "dstar-lite"):
+        raise GridQueryError(
+            f"{algorithm!r} is not an incremental algorithm (choose lpastar or dstar-lite)"
+        )
+    native = resolve_backend(backend) == "native"
+    if algorithm == "lpastar":
+        if native:
+            return NativeLPAStar(graph, source=goal, target=robot)
+        return LPAStar(graph, source=goal, target=robot)
+    if native:
+        return NativeDStarLite(graph, robot=robot, goal=goal)
+    return DStarLite(graph, robot=robot, goal=goal)
+
+
 def shortest_path(
-    graph: GridGraph, start: tuple[int, int], goal: tuple[int, int], algorithm: str = "astar"
+    graph: GridGraph,
+    start: tuple[int, int],
+    goal: tuple[int, int],
+    algorithm: str = "astar",
+    backend: str = "auto",
 ) -> SearchResult:
     """One optimal path with the named algorithm (see :data:`ALGORITHMS`), from scratch.
 
+    Args:
+        backend: "auto" (native when the library loads), "native" (C) or "python".
+
     Raises:
-        GridQueryError: unknown algorithm, or start/goal outside the grid.
+        GridQueryError: unknown algorithm or backend, or start/goal outside the grid.
+        GridError: ``backend="native"`` and the native library is missing.
     """
     if algorithm == "astar":
-        return astar(graph, start, goal)
+        return astar(graph, start, goal, backend)
     if algorithm not in ALGORITHMS:
         raise GridQueryError(
             f"unknown algorithm {algorithm!r} (choose from {', '.join(ALGORITHMS)})"
         )
     s, t = graph.node(start), graph.node(goal)
+    native = resolve_backend(backend) == "native"
     if not graph._free[s] or not graph._free[t]:
         return SearchResult(None, INF, 0)
+    lpa: IncrementalSearch
     if algorithm == "lpastar":
-        lpa = LPAStar(graph, start, goal)
+        lpa = NativeLPAStar(graph, start, goal) if native else LPAStar(graph, start, goal)
         lpa.compute()
         nodes = lpa.path_to_source()
         if nodes is not None:
@@ -367,7 +437,9 @@ def shortest_path(
         cost = lpa.cost
         exp = lpa.expansions
     else:
-        dsl = DStarLite(graph, start, goal)
+        dsl: IncrementalSearch = (
+            NativeDStarLite(graph, start, goal) if native else DStarLite(graph, start, goal)
+        )
         dsl.compute()
         nodes = dsl.path_to_source()
         cost = dsl.cost

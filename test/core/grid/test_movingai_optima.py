@@ -1,4 +1,5 @@
-"""Every published optimum (a spread of rows on each map) matched by A*, LPA* and D* Lite.
+"""Every published optimum (a spread of rows on each map) matched by A*, LPA* and D* Lite,
+with both backends (the native C kernels and the pure-Python versions).
 
 Tolerance: relative 1e-5. The .scen files print lengths with 6 significant digits, so a correct
 length can differ from the printed value by at most 5e-6 relative; 1e-5 allows that and
@@ -42,14 +43,17 @@ def case(request: pytest.FixtureRequest, movingai: Path) -> tuple[str, GridGraph
     return name, GridGraph(grid, connectivity=8), [scen[i] for i in picks]
 
 
+@pytest.mark.parametrize("backend", ["python", "native"])
 @pytest.mark.parametrize("algorithm", ALGORITHMS)
-def test_published_optima_match(case: tuple[str, GridGraph, list], algorithm: str) -> None:
+def test_published_optima_match(
+    case: tuple[str, GridGraph, list], algorithm: str, backend: str
+) -> None:
     name, graph, rows = case
     for s in rows:
-        res = shortest_path(graph, s.start, s.goal, algorithm)
+        res = shortest_path(graph, s.start, s.goal, algorithm, backend=backend)
         assert res.path is not None, f"{name} row {s.index}: no path"
         assert math.isclose(res.length, s.optimal, rel_tol=REL_TOL), (
-            f"{name} row {s.index} ({algorithm}): {res.length} vs published {s.optimal}"
+            f"{name} row {s.index} ({algorithm}, {backend}): {res.length} vs published {s.optimal}"
         )
         # The path itself is legal and has the length reported.
         assert res.path[0] == s.start

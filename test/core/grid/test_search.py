@@ -1,4 +1,7 @@
-"""A*, LPA* and D* Lite: hand-checked cases and incremental repair equal to a fresh A*."""
+"""A*, LPA* and D* Lite: hand-checked cases and incremental repair equal to a fresh A*.
+
+Every behavioural test runs on both backends (``python`` and the native C kernels).
+"""
 
 from __future__ import annotations
 
@@ -16,12 +19,14 @@ from hierplan.grid import (
     DStarLite,
     GridGraph,
     GridQueryError,
-    LPAStar,
     OccupancyGrid,
     astar,
+    incremental_search,
     shortest_path,
 )
 from test.core.grid.conftest import small_grids
+
+BACKENDS = pytest.mark.parametrize("backend", ["python", "native"])
 
 
 def _legal(graph: GridGraph, path: list[tuple[int, int]]) -> bool:
@@ -38,32 +43,36 @@ def _legal(graph: GridGraph, path: list[tuple[int, int]]) -> bool:
     return True
 
 
+@BACKENDS
 @pytest.mark.parametrize("algorithm", ALGORITHMS)
-def test_no_corner_cutting(algorithm: str) -> None:
+def test_no_corner_cutting(algorithm: str, backend: str) -> None:
     # Row 0: ". @", row 1: ". .". The diagonal (0, 0) -> (1, 1) would cut the corner of the
     # blocked cell (1, 0), so the path goes round through (0, 1).
     blocked = np.array([[False, True], [False, False]])
     g = GridGraph(OccupancyGrid(blocked), connectivity=8)
-    res = shortest_path(g, (0, 0), (1, 1), algorithm)
+    res = shortest_path(g, (0, 0), (1, 1), algorithm, backend)
     assert res.length == pytest.approx(2.0)
     assert res.path == [(0, 0), (0, 1), (1, 1)]
 
 
+@BACKENDS
 @pytest.mark.parametrize("algorithm", ALGORITHMS)
-def test_open_grid_lengths(algorithm: str) -> None:
+def test_open_grid_lengths(algorithm: str, backend: str) -> None:
     g8 = GridGraph(np.zeros((6, 9), bool), connectivity=8)
-    assert shortest_path(g8, (0, 0), (8, 5), algorithm).length == pytest.approx(3 + 5 * SQRT2)
+    res8 = shortest_path(g8, (0, 0), (8, 5), algorithm, backend)
+    assert res8.length == pytest.approx(3 + 5 * SQRT2)
     g4 = GridGraph(np.zeros((6, 9), bool), connectivity=4)
-    res = shortest_path(g4, (0, 0), (8, 5), algorithm)
+    res = shortest_path(g4, (0, 0), (8, 5), algorithm, backend)
     assert res.length == pytest.approx(13.0)
     assert _legal(g4, res.path or [])
 
 
+@BACKENDS
 @pytest.mark.parametrize("algorithm", ALGORITHMS)
-def test_unreachable_goal(algorithm: str) -> None:
+def test_unreachable_goal(algorithm: str, backend: str) -> None:
     blocked = np.zeros((5, 5), bool)
     blocked[:, 2] = True  # a wall splits the grid
-    res = shortest_path(GridGraph(blocked), (0, 0), (4, 4), algorithm)
+    res = shortest_path(GridGraph(blocked), (0, 0), (4, 4), algorithm, backend)
     assert res.path is None
     assert res.length == math.inf
     assert not res.found
@@ -79,13 +88,18 @@ def test_bad_options_are_refused() -> None:
     g = GridGraph(np.zeros((3, 3), bool))
     with pytest.raises(GridQueryError, match="outside the 3 x 3 grid"):
         astar(g, (0, 0), (3, 0))
+    with pytest.raises(GridQueryError, match="outside the 3 x 3 grid"):
+        astar(g, (0, 0), (3, 0), backend="native")
     with pytest.raises(GridQueryError, match="unknown algorithm"):
         shortest_path(g, (0, 0), (1, 1), "dijkstra")
+    with pytest.raises(GridQueryError, match="unknown backend 'cuda'"):
+        shortest_path(g, (0, 0), (1, 1), "astar", backend="cuda")
 
 
-def test_expansions_are_counted() -> None:
+@BACKENDS
+def test_expansions_are_counted(backend: str) -> None:
     g = GridGraph(np.zeros((1, 10), bool), connectivity=8)
-    res = astar(g, (0, 0), (9, 0))
+    res = astar(g, (0, 0), (9, 0), backend)
     # A corridor: every cell before the goal is expanded exactly once.
     assert res.expansions == 9
 
@@ -95,19 +109,20 @@ def test_expansions_are_counted() -> None:
     blocked=small_grids(),
     connectivity=st.sampled_from([4, 8]),
     heuristic=st.sampled_from([None, "euclidean", "zero"]),
+    backend=st.sampled_from(["python", "native"]),
     data=st.data(),
 )
 def test_all_algorithms_agree(
-    blocked: np.ndarray, connectivity: int, heuristic: str | None, data: st.DataObject
+    blocked: np.ndarray, connectivity: int, heuristic: str | None, backend: str, data: st.DataObject
 ) -> None:
     h, w = blocked.shape
     s = (data.draw(st.integers(0, w - 1)), data.draw(st.integers(0, h - 1)))
     t = (data.draw(st.integers(0, w - 1)), data.draw(st.integers(0, h - 1)))
     blocked[s[1], s[0]] = blocked[t[1], t[0]] = False
     g = GridGraph(blocked, connectivity, heuristic)
-    ref = astar(g, s, t)
+    ref = astar(g, s, t, backend)
     for algorithm in ("lpastar", "dstar-lite"):
-        res = shortest_path(g, s, t, algorithm)
+        res = shortest_path(g, s, t, algorithm, backend)
         assert (res.path is None) == (ref.path is None)
         if ref.path is not None and res.path is not None:
             assert res.length == pytest.approx(ref.length, rel=1e-12)
@@ -117,6 +132,7 @@ def test_all_algorithms_agree(
             assert GridGraph.path_length(res.path) == pytest.approx(ref.length, rel=1e-12)
 
 
+@BACKENDS
 @settings(max_examples=150)
 @given(
     blocked=small_grids(),
@@ -125,20 +141,20 @@ def test_all_algorithms_agree(
     data=st.data(),
 )
 def test_incremental_repair_equals_fresh_astar(
-    blocked: np.ndarray, connectivity: int, kind: str, data: st.DataObject
+    blocked: np.ndarray, connectivity: int, kind: str, data: st.DataObject, backend: str
 ) -> None:
-    """After random cell changes (and robot moves) the repaired search equals a fresh A*."""
+    """After random cell changes (and robot moves) the repaired search equals a fresh A*.
+
+    The fresh A* always runs in pure Python: the reference is independent of the backend
+    under test.
+    """
     h, w = blocked.shape
     cells = [(x, y) for y in range(h) for x in range(w)]
     robot = data.draw(st.sampled_from(cells), label="robot")
     goal = data.draw(st.sampled_from(cells), label="goal")
     blocked[robot[1], robot[0]] = blocked[goal[1], goal[0]] = False
     g = GridGraph(blocked, connectivity)
-    inc: LPAStar = (
-        DStarLite(g, robot=robot, goal=goal)
-        if kind == "dstar-lite"
-        else LPAStar(g, source=goal, target=robot)
-    )
+    inc = incremental_search(kind, g, robot, goal, backend)
     inc.compute()
     for _ in range(data.draw(st.integers(1, 5), label="rounds")):
         change = data.draw(st.lists(st.sampled_from(cells), min_size=1, max_size=4), label="cells")
@@ -155,7 +171,7 @@ def test_incremental_repair_equals_fresh_astar(
             inc.set_target(robot)
         inc.update_nodes(nodes)
         inc.compute()
-        ref = astar(g, robot, goal)
+        ref = astar(g, robot, goal, backend="python")
         if ref.path is None:
             assert inc.cost == math.inf
             assert inc.path_to_source() is None

@@ -12,6 +12,7 @@ from typing import Any
 from hierplan.cli import EXIT_INVALID, EXIT_NO_ANSWER, EXIT_OK
 from hierplan.grid import (
     ALGORITHMS,
+    BACKENDS,
     GridError,
     GridFrame,
     OccupancyGrid,
@@ -70,6 +71,12 @@ def register(sub: Any) -> None:
         default="dstar-lite",
         help="replanner (astar searches from scratch at every replan)",
     )
+    p.add_argument(
+        "--backend",
+        choices=BACKENDS,
+        default="auto",
+        help="native C kernels, pure Python, or auto (native when the library is built)",
+    )
     p.add_argument("--json", type=Path, default=None, metavar="OUT", help="write results here")
     p.add_argument("--figure", type=Path, default=None, metavar="PNG", help="draw the traverse")
     p.set_defaults(func=run)
@@ -120,6 +127,7 @@ def run(args: argparse.Namespace) -> int:
             sensor_horizon=horizon,
             connectivity=args.connectivity,
             algorithm=args.algorithm,
+            backend=args.backend,
         )
     except (GridError, WorldError) as exc:
         print(f"hierplan explore: error: {exc}", file=sys.stderr)
@@ -135,6 +143,7 @@ def run(args: argparse.Namespace) -> int:
         "input": str(args.input),
         "status": result.status,
         "algorithm": result.algorithm,
+        "backend": result.backend,
         "connectivity": result.connectivity,
         "sensor_horizon": result.sensor_horizon,
         "units": "m" if frame is not None else "cells",
@@ -157,7 +166,7 @@ def run(args: argparse.Namespace) -> int:
 
         plot_exploration(result, truth, args.figure, frame=frame, obstacles=obstacles)
     print(
-        f"{result.algorithm} ({result.connectivity}-connected, horizon {result.sensor_horizon}): "
+        f"{result.algorithm} ({result.backend}, {result.connectivity}-connected, horizon {result.sensor_horizon}): "
         f"{result.status} after {len(result.path) - 1} steps, {result.replans} replans, "
         f"{result.expansions} expansions, {result.time_ms:.1f} ms planning"
     )

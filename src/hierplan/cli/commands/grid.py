@@ -13,11 +13,13 @@ from typing import Any
 from hierplan.cli import EXIT_INVALID, EXIT_NO_ANSWER, EXIT_OK
 from hierplan.grid import (
     ALGORITHMS,
+    BACKENDS,
     GridError,
     GridGraph,
     check_scenarios,
     read_map,
     read_scenarios,
+    resolve_backend,
     shortest_path,
 )
 
@@ -42,6 +44,12 @@ def register(sub: Any) -> None:
     p.add_argument("map", help="Moving AI .map file")
     p.add_argument("scen", help="Moving AI version-1 .scen file for that map")
     p.add_argument("--algorithm", choices=ALGORITHMS, default="astar", help="search algorithm")
+    p.add_argument(
+        "--backend",
+        choices=BACKENDS,
+        default="auto",
+        help="native C kernels, pure Python, or auto (native when the library is built)",
+    )
     p.add_argument("--every", type=int, default=1, metavar="K", help="take every K-th row")
     p.add_argument("--limit", type=int, default=None, metavar="N", help="at most N rows")
     p.add_argument("--json", type=Path, default=None, metavar="OUT", help="write results here")
@@ -57,6 +65,7 @@ def run(args: argparse.Namespace) -> int:
         print("hierplan grid: error: --limit must be >= 0", file=sys.stderr)
         return EXIT_INVALID
     try:
+        backend = resolve_backend(args.backend)
         grid = read_map(args.map)
         scenarios = read_scenarios(args.scen)
         check_scenarios(scenarios, grid, name=str(args.scen))
@@ -73,7 +82,7 @@ def run(args: argparse.Namespace) -> int:
     total_s = 0.0
     for s in rows:
         t0 = time.perf_counter()
-        res = shortest_path(graph, s.start, s.goal, args.algorithm)
+        res = shortest_path(graph, s.start, s.goal, args.algorithm, backend)
         dt = time.perf_counter() - t0
         total_exp += res.expansions
         total_s += dt
@@ -105,6 +114,7 @@ def run(args: argparse.Namespace) -> int:
     out = {
         "map": str(args.map),
         "algorithm": args.algorithm,
+        "backend": backend,
         "results": results,
         "summary": summary,
     }
@@ -112,7 +122,7 @@ def run(args: argparse.Namespace) -> int:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(out, indent=1) + "\n", encoding="utf-8")
     print(
-        f"{args.algorithm} on {args.map}: {summary['matched']}/{summary['rows']} rows match the "
+        f"{args.algorithm} ({backend}) on {args.map}: {summary['matched']}/{summary['rows']} rows match the "
         f"published optimum (rel tol {REL_TOL:g}); {total_exp} expansions in "
         f"{1e3 * total_s:.1f} ms"
     )
