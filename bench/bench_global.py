@@ -106,6 +106,9 @@ def time_stages(worlds: list[World], repeats: int) -> dict[str, Any]:
         tris.append(len(plan.triangulation) if plan.triangulation is not None else 0)
     out: dict[str, Any] = {k: statistics.median(v) for k, v in samples.items()}
     out["total_p95"] = float(np.percentile(samples["total"], 95))
+    # The fastest repeat: the best estimate of the uncontended cost on a shared machine.
+    out["total_min"] = float(min(samples["total"]))
+    out["cpu_min"] = float(min(samples["cpu"]))
     out["triangles"] = int(statistics.median(tris))
     out["statuses"] = sorted(set(statuses))
     out["obstacles"] = len(worlds[0].obstacles)
@@ -192,15 +195,18 @@ def main(argv: list[str]) -> None:
     print(
         "| obstacles | world | field (m) | triangles | C-space | triangulation | search | feasible sets | total (median) | total p95 |"
     )
-    print("|---:|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+    print("|---:|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     for r in rows:
         print(
             f"| {r['obstacles']} | {r['world']} | {r['field'][0]:.1f} x {r['field'][1]:.1f} | "
             f"{r['triangles']} | {r['cspace']:.2f} | {r['triangulation']:.2f} | {r['search']:.2f} | "
             f"{r['feasible_sets']:.2f} | **{r['total']:.2f}** | {r['total_p95']:.2f} | "
-            f"{r['cpu']:.2f} | {r['replan']:.2f} |"
+            f"{r['total_min']:.2f} | {r['cpu']:.2f} | {r['cpu_min']:.2f} | {r['replan']:.2f} |"
         )
-    print("\n(times in ms: wall clock per stage, median; total CPU = this process's CPU time)\n")
+    print(
+        "\n(ms; stages and totals: wall clock, median over worlds x repeats; min: the fastest"
+        " repeat; CPU: this process's CPU time; replan: same map, start/goal changed, mesh cached)\n"
+    )
     print(
         f"Path length / visibility-graph optimum over {ratio['worlds']} random worlds "
         f"({ratio['skipped']} skipped: unreachable or trivial):\n"

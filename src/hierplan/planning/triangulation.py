@@ -162,13 +162,15 @@ def triangulate(free: shapely.Geometry, tile: bool = False) -> Triangulation:
         regions = [g for g in polys if not g.is_empty]
     else:
         regions = [free]
-    tri_geoms = shapely.get_parts(
+    # Every triangle is a closed 4-point ring with no holes, so the flat coordinate list of the
+    # collections is 4 points per triangle.
+    coords = shapely.get_coordinates(
         shapely.constrained_delaunay_triangles(np.array(regions, dtype=object))
     )
-    if tri_geoms.size == 0:
+    if coords.shape[0] == 0:
         z = np.zeros((0, 3), dtype=np.intp)
         return Triangulation(np.zeros((0, 2)), z, z.copy(), np.zeros(0), np.zeros((0, 2)))
-    rings = shapely.get_coordinates(shapely.get_exterior_ring(tri_geoms)).reshape(-1, 4, 2)[:, :3]
+    rings = coords.reshape(-1, 4, 2)[:, :3].copy()
     # Orient counter-clockwise and drop degenerate slivers (zero area to round-off).
     e1 = rings[:, 1] - rings[:, 0]
     e2 = rings[:, 2] - rings[:, 0]
