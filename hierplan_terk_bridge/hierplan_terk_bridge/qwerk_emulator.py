@@ -221,7 +221,9 @@ class QwerkEmulator(Node):
     # ----- Ice side (runs in the Ice server thread) ---------------------------------------------
 
     def _on_command(self, cmd: MotorCommandData | None, problem: str, t: float) -> None:
-        problems = [problem] if cmd is None else command_problems(cmd, self._config)
+        problems = [problem] if problem else []
+        if cmd is not None:
+            problems += command_problems(cmd, self._config)
         with self._lock:
             self._received += 1
             if not problems and cmd is not None:

@@ -234,7 +234,8 @@ def _describe(exc: BaseException) -> str:
 
 
 #: Called for every received command with the decoded command (or None when it could not be
-#: decoded), the problem text (empty when fine) and the wall time of receipt (s, time.time()).
+#: decoded), the problem text (empty when fine; set for an undecodable command or a request not
+#: in encoding 1.0) and the wall time of receipt (s, time.time()).
 CommandHandler = Callable[[MotorCommandData | None, str, float], None]
 
 
@@ -264,12 +265,17 @@ class MotorServer:
         class Servant(terk.MotorController):  # type: ignore[misc, name-defined]
             def execute(self, command: Any, current: Any = None) -> None:
                 t = time.time()
+                problem = ""
+                enc = getattr(current, "encoding", None)
+                if enc is not None and (enc.major, enc.minor) != (1, 0):
+                    # The firmware of the era spoke only encoding 1.0: flag anything else.
+                    problem = f"request encoding {enc.major}.{enc.minor}; the Qwerk speaks 1.0"
                 try:
                     cmd = from_ice(command)
                 except TerkCommandError as exc:
                     handler(None, str(exc), t)
                     return
-                handler(cmd, "", t)
+                handler(cmd, problem, t)
 
         self._communicator = _communicator(DEFAULT_TIMEOUT, server=True)
         try:

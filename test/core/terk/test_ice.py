@@ -140,3 +140,27 @@ def test_a_hung_server_times_out_instead_of_blocking() -> None:
         release.set()
         client.close()
         server.close()
+
+
+def test_server_flags_a_request_not_in_encoding_1_0() -> None:
+    import Ice
+
+    got: list[str] = []
+    done = threading.Event()
+
+    def handler(cmd: MotorCommandData | None, problem: str, t: float) -> None:
+        got.append(problem)
+        done.set()
+
+    server = MotorServer(handler, port=0)
+    communicator = Ice.initialize()
+    try:
+        terk = load_slice()
+        text = proxy_string(port=server.port).replace("-e 1.0", "-e 1.1")
+        prx = terk.MotorControllerPrx.uncheckedCast(communicator.stringToProxy(text))
+        prx.execute(to_ice(off_command(CFG)))
+        assert done.wait(5.0)
+        assert "encoding 1.1" in got[0]
+    finally:
+        communicator.destroy()
+        server.close()
