@@ -51,6 +51,21 @@ echo "$ROOT/src" > "$SITE/hierplan-src.pth"
 # every venv Python gets the workspace environment (see src/hierplan/runtime/env.py).
 echo "import hierplan.runtime.env as _e; _e.apply_workspace_env()" > "$SITE/hierplan-workspace.pth"
 
+CURRENT="grid-native"
+# hierplan.grid's native A*/LPA*/D* Lite kernels (loaded with ctypes; the pure-Python searches
+# are the fallback). Rebuilt only when the C source is newer than the library; ISO C99 keeps
+# floating-point contraction off so the results match the Python versions bit for bit.
+GRID_C="src/hierplan/grid/_native/gridsearch.c"
+GRID_SO="src/hierplan/grid/_native/libgridsearch.so"
+if [ ! -f "$GRID_SO" ] || [ "$GRID_C" -nt "$GRID_SO" ]; then
+  step "compiling $GRID_SO"
+  command -v cc >/dev/null || fail "no C compiler (cc) for $GRID_C"
+  cc -std=c99 -O2 -Wall -shared -fPIC -o "$GRID_SO.tmp.$$" "$GRID_C" -lm || fail "cc $GRID_C"
+  mv -f "$GRID_SO.tmp.$$" "$GRID_SO"  # atomic: running tests never load a half-written file
+else
+  step "native grid kernels up to date"
+fi
+
 CURRENT="cmake-paths"
 PYINC="$("$VENV/bin/python" -c 'import sysconfig; print(sysconfig.get_paths()["include"])')"
 NPINC="$("$VENV/bin/python" -c 'import numpy; print(numpy.get_include())')"
