@@ -12,12 +12,15 @@ from __future__ import annotations
 
 import math
 import threading
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
+from rclpy.serialization import deserialize_message
+
 from hierplan.bag.io import BagWriter
 from hierplan.ros.bag import Recorder, Session
-from hierplan.ros.qos import LATCHED, POSE, STATUS
+from hierplan.ros.qos import LATCHED
 from hierplan.world import World
 
 __all__ = ["DemoMonitor", "NodeStatus"]
@@ -60,12 +63,23 @@ class DemoMonitor:
         self.goal_reached_by: str | None = None
         self.collision: str | None = None
         self.poses = 0
+        self._t0: float | None = None
+        self._t0_from_clock = False
+        # One subscription per topic: progress reads the recorder's raw stream (decoding the
+        # 100 Hz ground truth and /clock at most 10 times a second) instead of subscribing
+        # again, which would double the callbacks in this process.
+        self._decoders: dict[str, tuple[Any, Callable[[Any], None], float]] = {
+            "/ground_truth_pose": (PoseStamped, self._on_pose, 0.1),
+            "/clock": (Clock, self._on_clock, 0.1),
+            "/planner_status": (PlannerStatus, self._on_status, 0.0),
+        }
+        self._last_decode: dict[str, int] = {}
         self.recorder = Recorder(
-            node, writer, max_rate={"image_raw": image_rate} if image_rate > 0 else None
+            node,
+            writer,
+            max_rate={"image_raw": image_rate} if image_rate > 0 else None,
+            on_message=self._tap,
         )
-        node.create_subscription(PoseStamped, "ground_truth_pose", self._on_pose, POSE)
-        node.create_subscription(PlannerStatus, "planner_status", self._on_status, STATUS)
-        node.create_subscription(Clock, "/clock", self._on_clock, 10)
         self._goal_pub: Any = None
         if publish_goal:
             self._goal_pub = node.create_publisher(PoseStamped, "goal_pose", LATCHED)
@@ -75,6 +89,17 @@ class DemoMonitor:
             goal.pose.position.x, goal.pose.position.y = map(float, world.goal)
             goal.pose.orientation.w = 1.0
             self._goal_pub.publish(goal)
+
+    def _tap(self, topic: str, stamp_ns: int, data: bytes) -> None:
+        entry = self._decoders.get(topic)
+        if entry is None:
+            return
+        cls, handler, period = entry
+        last = self._last_decode.get(topic)
+        if period > 0 and last is not None and stamp_ns - last < period * 1e9:
+            return
+        self._last_decode[topic] = stamp_ns
+        handler(deserialize_message(data, cls))
 
     @staticmethod
     def _secs(stamp: Any) -> float:
@@ -109,11 +134,15 @@ class DemoMonitor:
             return math.hypot(self.pose[1] - self.world.goal[0], self.pose[2] - self.world.goal[1])
 
     def now(self) -> float | None:
-        """Simulated time (s): ``/clock`` if it runs, else the newest ground-truth stamp."""
+        """Time since the run began (s) on the graph's clock: ``/clock`` when it runs (time
+        scale != 1), else the ground truth's stamps; ``None`` before either arrived."""
         with self._lock:
-            if self.sim_time is not None:
-                return self.sim_time
-            return None if self.pose is None else self.pose[0]
+            t = self.sim_time if self.sim_time is not None else (self.pose and self.pose[0])
+            if t is None:
+                return None
+            if self._t0 is None or (self.sim_time is not None and not self._t0_from_clock):
+                self._t0, self._t0_from_clock = t, self.sim_time is not None
+            return t - self._t0
 
     def close(self) -> None:
         """Stop recording."""

@@ -89,7 +89,8 @@ class GraphConfig:
     ``world``: bundled name or path (``None``: the scenario's bundled world); ``unknown``: the
     unknown-map scenario (global planner in ``unknown`` mode); ``time_scale``: sim time / wall
     time; ``ice_port``: the emulator's port on 127.0.0.1 (``None``: a free one);
-    ``params``: extra parameters per node name, overriding the defaults.
+    ``params``: extra parameters per node name, overriding the defaults; ``safety_margin``
+    (m): added to the robot radius the planners plan for.
     """
 
     world: str | None = None
@@ -97,6 +98,7 @@ class GraphConfig:
     time_scale: float = 1.0
     ice_port: int | None = None
     params: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
+    safety_margin: float = 0.02
 
 
 def scenario_graph(cfg: GraphConfig, root: Path | None = None) -> list[NodeSpec]:
@@ -109,6 +111,8 @@ def scenario_graph(cfg: GraphConfig, root: Path | None = None) -> list[NodeSpec]
     unknown_nodes = set(cfg.params) - set(NODE_PACKAGES)
     if unknown_nodes:
         raise GraphError(f"parameters for unknown node(s): {', '.join(sorted(unknown_nodes))}")
+    if not (math.isfinite(cfg.safety_margin) and cfg.safety_margin >= 0.0):
+        raise GraphError(f"safety margin must be >= 0 m, got {cfg.safety_margin}")
     world_arg, world = resolve_world(cfg.world, cfg.unknown)
     port = cfg.ice_port if cfg.ice_port is not None else free_port()
     sim = cfg.time_scale != 1.0
@@ -129,13 +133,16 @@ def scenario_graph(cfg: GraphConfig, root: Path | None = None) -> list[NodeSpec]
         },
         "sim_camera": {"world_file": world_arg},
         "localiser": {"world_file": world_arg},
+        # The map comes from the camera (localiser's obstacles) as in the paper's experiments,
+        # not from the world file; the planned disc is the robot grown by the safety margin,
+        # so tracking and localisation errors do not put the real disc on an obstacle.
         "global_planner": {
-            "world_file": world_arg,
             "mode": "unknown" if cfg.unknown else "known",
-            "robot_radius": r.radius,
+            "field_size": [float(world.width), float(world.height)],
+            "robot_radius": float(r.radius + cfg.safety_margin),
         },
         "rhc_planner": {
-            "robot_radius": float(r.radius),
+            "robot_radius": float(r.radius + cfg.safety_margin),
             "wheel_separation": float(r.wheel_separation),
             "max_wheel_speed": float(r.max_wheel_speed),
             "min_wheel_speed": float(r.min_wheel_speed),

@@ -44,7 +44,12 @@ def test_known_graph_order_groups_and_wiring(tmp_path: Path) -> None:
     assert emu["port"] == bridge["port"] == "12345"
     assert emu["host"] == bridge["host"] == "127.0.0.1"
     assert emu["world_file"] == "paper_known"
-    assert params_of(by["global_planner"].argv)["mode"] == "known"
+    gp = params_of(by["global_planner"].argv)
+    assert gp["mode"] == "known"
+    assert "world_file" not in gp  # the map comes from the camera
+    assert gp["field_size"] == "[3.6576,2.4384]"
+    assert float(gp["robot_radius"]) == pytest.approx(0.09 + 0.02)
+    assert float(params_of(by["rhc_planner"].argv)["robot_radius"]) == pytest.approx(0.11)
     # Real time: nobody is told to use /clock.
     assert all("use_sim_time" not in params_of(s.argv) for s in specs)
 
@@ -66,7 +71,7 @@ def test_unknown_scenario_and_overrides(tmp_path: Path) -> None:
     )
     by = {s.name: params_of(s.argv) for s in specs}
     assert by["global_planner"]["mode"] == "unknown"
-    assert by["global_planner"]["world_file"] == "paper_unknown"
+    assert by["sim_camera"]["world_file"] == "paper_unknown"
     assert float(by["global_planner"]["grid_resolution"]) == pytest.approx(2.5 / 50)
     assert by["global_planner"]["sensor_horizon"] == "10"
     assert by["rhc_planner"]["horizon"] == "2.5"
@@ -85,6 +90,8 @@ def test_bad_inputs(tmp_path: Path) -> None:
         scenario_graph(GraphConfig(time_scale=0.0))
     with pytest.raises(GraphError, match="time scale must be in"):
         scenario_graph(GraphConfig(time_scale=float("nan")))
+    with pytest.raises(GraphError, match="safety margin"):
+        scenario_graph(GraphConfig(safety_margin=-0.1))
     with pytest.raises(GraphError, match="unknown node"):
         scenario_graph(GraphConfig(params={"rviz": {}}))
     with pytest.raises(GraphError, match="invalid world"):

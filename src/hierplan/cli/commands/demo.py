@@ -99,7 +99,11 @@ def run(args: argparse.Namespace) -> int:
     try:
         world_arg, world = resolve_world(args.world, args.unknown)
         cfg = GraphConfig(
-            args.world, args.unknown, args.time_scale, params=parse_params(args.param)
+            args.world,
+            args.unknown,
+            args.time_scale,
+            params=parse_params(args.param),
+            safety_margin=args.safety_margin,
         )
         specs = scenario_graph(cfg)
     except GraphError as exc:

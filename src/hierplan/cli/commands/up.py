@@ -35,6 +35,13 @@ def add_graph_arguments(p: argparse.ArgumentParser) -> None:
         help="run simulated time K times faster than the wall clock (default 1: real time)",
     )
     p.add_argument(
+        "--safety-margin",
+        type=float,
+        default=0.02,
+        metavar="M",
+        help="plan for the robot radius + M metres (default 0.02)",
+    )
+    p.add_argument(
         "-p",
         "--param",
         action="append",
@@ -89,7 +96,11 @@ def run(args: argparse.Namespace) -> int:
     """Run the graph until Ctrl-C/SIGTERM (exit 0) or a node dies (exit 1)."""
     try:
         cfg = GraphConfig(
-            args.world, args.unknown, args.time_scale, params=parse_params(args.param)
+            args.world,
+            args.unknown,
+            args.time_scale,
+            params=parse_params(args.param),
+            safety_margin=args.safety_margin,
         )
         specs = scenario_graph(cfg)
     except GraphError as exc:
