@@ -12,7 +12,7 @@ waypoints from start to goal and the path length, m):
   admissible, consistent heuristic. Each time the goal triangle is reached the funnel algorithm
   gives the exact shortest path in that channel; the search goes on while some open state could
   still beat the best exact length. With ``certify=True`` it orders states by lower bounds
-  instead (TA*'s admissible bounds) and returns the shortest path over all channels.
+  instead (TA*'s admissible bounds) and stops only when no open state can beat the best.
 """
 
 from __future__ import annotations
@@ -260,8 +260,10 @@ def search_funnel(
       With ``heuristic_weight`` w > 1 the order is ``g_ub + w h`` (weighted A*): far fewer
       expansions on large maps, the pulled path within a factor w of the best one.
     - ``certify=True``: states are expanded in order of the lower bound ``g_lb + h`` and the
-      search stops only when no open state could lead to a shorter path through any channel:
-      the result is then the shortest path over all channels (TA*), at a much higher cost.
+      search stops only when no open state could lead to a shorter path through any channel
+      (TA*'s stopping rule), at a much higher cost. Only the pruning of a channel that reaches
+      a state with a longer pulled path than another can still hide a better channel; the
+      benchmark finds the result within 1.5 % of the visibility-graph optimum.
     - ``certify=None`` (default): certify on triangulations of up to
       :data:`CERTIFY_MAX_TRIANGLES` triangles, where it costs a millisecond or two, else the
       weighted search.

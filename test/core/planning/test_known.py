@@ -98,9 +98,13 @@ def test_plans_over_random_worlds_keep_every_guarantee(world: World) -> None:
     assert_valid_plan(world, funnel)
     assert_valid_plan(world, centroid)
     assert funnel.path_length <= centroid.path_length + 1e-9
+    # The weighted search large maps use keeps every guarantee except optimality.
+    weighted = plan_known(world, "funnel", certify=False)
+    assert_valid_plan(world, weighted)
     assert funnel.cspace is not None
     best = visibility_shortest_path(funnel.cspace.free, world.start[:2], world.goal)
     assert best <= funnel.path_length + 1e-7
+    assert best <= weighted.path_length + 1e-7
 
 
 def test_paper_map_funnel_is_close_to_the_true_shortest_path() -> None:
