@@ -164,9 +164,8 @@ class QwerkEmulator(Node):
             right_direction=p("right_direction").value,
             acceleration=DEFAULT_ACCELERATION,
             max_wheel_speed=robot.max_wheel_speed,
-            min_wheel_speed=min(
-                robot.min_wheel_speed, -robot.max_wheel_speed
-            ),  # the motors reverse
+            # The motors themselves run both ways; the robot's no-reverse rule is the bridge's.
+            min_wheel_speed=min(robot.min_wheel_speed, -robot.max_wheel_speed),
         )
         seed = p("seed").value
         self._model = QwerkModel(

@@ -238,7 +238,6 @@ class TerkBridge(Node):
         self._stop = threading.Event()
         self._wake = threading.Event()
         self._send_timer: Any = None
-        self._finished = False
 
         self._status.set(PlannerStatus.NO_PLAN, "unconfigured")
         if (
