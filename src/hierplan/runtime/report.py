@@ -148,10 +148,19 @@ def _percentile(values: list[float], q: float) -> float | None:
 def clearance(world: World, xy: np.ndarray) -> np.ndarray:
     """Per point (n x 2, m): distance of the robot disc centred there from the nearest
     obstacle, i.e. distance to the obstacle minus the robot radius (m; negative = overlap)."""
-    if not world.obstacles:
-        return np.full(len(xy), math.inf)
-    dist = np.array([[-poly.margin(p) for poly in world.obstacles] for p in xy])
-    return np.asarray(dist.min(axis=1) - world.robot.radius, dtype=np.float64)
+    pts = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
+    best = np.full(len(pts), math.inf)
+    for poly in world.obstacles:
+        # Vectorised ConvexPolygon.margin: distance to the nearest edge outside, minus the
+        # depth inside (the ground truth has thousands of points).
+        v = poly.vertices
+        e = np.roll(v, -1, axis=0) - v
+        rel = pts[:, None, :] - v[None, :, :]
+        t = np.clip(np.einsum("pij,ij->pi", rel, e) / np.einsum("ij,ij->i", e, e), 0.0, 1.0)
+        d = np.hypot(*(rel - t[..., None] * e[None]).transpose(2, 0, 1)).min(axis=1)
+        depth = (poly.b[None, :] - pts @ poly.A.T).min(axis=1)
+        best = np.minimum(best, np.where(depth >= 0, -depth, d))
+    return np.asarray(best - world.robot.radius, dtype=np.float64)
 
 
 def summarise(run: RunData, world: World, goal_tolerance: float | None = None) -> dict[str, Any]:

@@ -166,3 +166,15 @@ def test_figures_are_written(tmp_path: Path) -> None:
         data = (tmp_path / name).read_bytes()
         assert data[:8] == b"\x89PNG\r\n\x1a\n"
         assert len(data) > 10_000
+
+
+def test_clearance_matches_polygon_margin() -> None:
+    """The vectorised clearance equals ConvexPolygon.margin point by point (in and outside)."""
+    from hierplan.runtime.report import clearance
+
+    world = load_world("paper_known")
+    rng = np.random.default_rng(1)
+    pts = rng.uniform([0, 0], [world.width, world.height], size=(400, 2))
+    expected = [min(-p.margin(q) for p in world.obstacles) - world.robot.radius for q in pts]
+    assert clearance(world, pts) == pytest.approx(expected, abs=1e-12)
+    assert (clearance(world, pts) < -world.robot.radius).any()  # some points fell inside
