@@ -173,6 +173,7 @@ class GlobalPlannerNode(Node):
         self._world_field: tuple[float, float] | None = None
         self._last_replan = -math.inf
         self._pending_params: dict[str, Any] = {}
+        self._radius_override: float | None = None
 
         world_file = str(self.get_parameter("world_file").value)
         if world_file:
@@ -238,6 +239,9 @@ class GlobalPlannerNode(Node):
             for prm in params:
                 if prm.name in _REPLAN_PARAMS:
                     self._pending_params[prm.name] = prm.value
+                if prm.name == "robot_radius":
+                    # Set at run time: overrides the world file's radius from now on.
+                    self._radius_override = float(prm.value)
         return SetParametersResult(successful=True)
 
     def _apply_pending_params(self) -> None:
@@ -364,9 +368,10 @@ class GlobalPlannerNode(Node):
             fs = list(self._param("field_size"))
             field = (float(fs[0]), float(fs[1]))
         robot = self._world_robot or Robot()
-        if self._world_robot is None or "robot_radius" in self._pending_params:
+        if self._world_robot is None or self._radius_override is not None:
+            radius = self._radius_override
             robot = Robot(
-                radius=float(self._param("robot_radius")),
+                radius=float(self._param("robot_radius")) if radius is None else radius,
                 wheel_radius=robot.wheel_radius,
                 wheel_separation=robot.wheel_separation,
                 max_wheel_speed=robot.max_wheel_speed,
