@@ -218,8 +218,7 @@ class Explorer:
             before = inc.expansions
             inc.compute()
             self.expansions += inc.expansions - before
-            nodes = inc.path_to_source()
-            path = None if nodes is None else self.graph.path_cells(nodes)
+            path = inc.path_cells_to_source()
         self.plan_time_s += time.perf_counter() - t0
         self.searches += 1
         self._plan = path

@@ -138,7 +138,7 @@ def load_library(path: Path | None = None) -> ctypes.CDLL:
         GridError: the library is missing, does not load, or has another ABI version (the
             message says how to build it).
     """
-    p = Path(LIBRARY_PATH if path is None else path)
+    p = LIBRARY_PATH if path is None else Path(path)
     hit = _cache.get(p)
     if isinstance(hit, ctypes.CDLL):
         return hit
@@ -247,8 +247,16 @@ def _view(graph: GridGraph) -> _View:
     return v
 
 
-def native_astar(graph: GridGraph, s: int, t: int) -> tuple[list[int] | None, float, int]:
-    """A* between nodes ``s`` and ``t`` in C: (node path or None, length in cells, expansions).
+def _cells(graph: GridGraph, nodes: np.ndarray) -> list[tuple[int, int]]:
+    """Cells ``(col, row)`` of a node array (vectorised ``GridGraph.path_cells``)."""
+    y, x = np.divmod(nodes, graph.stride)
+    return list(zip((x - 1).tolist(), (y - 1).tolist(), strict=True))
+
+
+def native_astar(
+    graph: GridGraph, s: int, t: int
+) -> tuple[list[tuple[int, int]] | None, float, int]:
+    """A* between nodes ``s`` and ``t`` in C: (cell path or None, length in cells, expansions).
 
     Raises:
         GridError: the library is missing.
@@ -268,10 +276,10 @@ def native_astar(graph: GridGraph, s: int, t: int) -> tuple[list[int] | None, fl
             ctypes.byref(length),
             ctypes.byref(exp),
         )
-        nodes: list[int] | None = v.a_path[: n_out.value].tolist() if rc == 1 else None
-    if nodes is None:
+        cells = _cells(graph, v.a_path[: n_out.value]) if rc == 1 else None
+    if cells is None:
         return None, math.inf, int(exp.value)
-    return nodes, float(length.value), int(exp.value)
+    return cells, float(length.value), int(exp.value)
 
 
 class NativeLPAStar:
@@ -303,6 +311,7 @@ class NativeLPAStar:
         self._heap = np.zeros(n, dtype=np.int32)
         self._pos = np.full(n, -1, dtype=np.int32)
         self._path = np.empty(n, dtype=np.int32)
+        self._path_p = self._path.ctypes.data_as(_i32p)
         self._st = _Lpa(
             self.g.ctypes.data_as(_f64p),
             self.rhs.ctypes.data_as(_f64p),
@@ -346,8 +355,8 @@ class NativeLPAStar:
         """Repair the vertices whose moves changed (as returned by ``GridGraph.set_cells``)."""
         if not nodes:
             return
-        arr = np.ascontiguousarray(nodes, dtype=np.int32)
-        self._v.lib.gs_lpa_update_nodes(self._v.ref, self._ref, arr.ctypes.data_as(_i32p), len(arr))
+        arr = (ctypes.c_int32 * len(nodes))(*nodes)
+        self._v.lib.gs_lpa_update_nodes(self._v.ref, self._ref, arr, len(nodes))
 
     def set_target(self, target: tuple[int, int]) -> None:
         """Move the target (the robot); the open list is re-keyed for the new heuristic.
@@ -374,15 +383,22 @@ class NativeLPAStar:
         """Neighbour of ``u`` one step closer to the source (argmin of ``c + g``), or -1."""
         return int(self._v.lib.gs_next_node(self._v.ref, self._st.g, u))
 
+    def _trace(self) -> int:
+        n: int = self._v.lib.gs_lpa_path(self._v.ref, self._ref, self._path_p, len(self._path))
+        return n
+
     def path_to_source(self) -> list[int] | None:
         """Nodes from the target to the source along the current g values (None: no path)."""
-        n = self._v.lib.gs_lpa_path(
-            self._v.ref, self._ref, self._path.ctypes.data_as(_i32p), len(self._path)
-        )
+        n = self._trace()
         if n < 0:
             return None
         nodes: list[int] = self._path[:n].tolist()
         return nodes
+
+    def path_cells_to_source(self) -> list[tuple[int, int]] | None:
+        """Cells ``(col, row)`` from the target to the source (None: no path)."""
+        n = self._trace()
+        return None if n < 0 else _cells(self.graph, self._path[:n])
 
 
 class NativeDStarLite(NativeLPAStar):

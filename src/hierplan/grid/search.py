@@ -83,10 +83,8 @@ def astar(
     if not graph._free[s] or not graph._free[t]:
         return SearchResult(None, INF, 0)
     if use_native:
-        nodes_n, length, exp_n = _native.native_astar(graph, s, t)
-        if nodes_n is None:
-            return SearchResult(None, INF, exp_n)
-        return SearchResult(graph.path_cells(nodes_n), length, exp_n)
+        cells, length, exp_n = _native.native_astar(graph, s, t)
+        return SearchResult(cells, length, exp_n)
     n = graph.size
     g = [INF] * n
     parent = [-1] * n
@@ -321,6 +319,11 @@ class LPAStar:
             if x < best:
                 best, arg = x, u + off
         return arg
+
+    def path_cells_to_source(self) -> list[tuple[int, int]] | None:
+        """Cells ``(col, row)`` from the target to the source (None: no path)."""
+        nodes = self.path_to_source()
+        return None if nodes is None else self.graph.path_cells(nodes)
 
     def path_to_source(self) -> list[int] | None:
         """Nodes from the target to the source along the current g values (None: no path)."""

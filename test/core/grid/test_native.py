@@ -107,6 +107,7 @@ def test_backends_identical_incremental(
         assert py.compute() == nat.compute()
         assert nat.cost == py.cost
         assert nat.path_to_source() == py.path_to_source()
+        assert nat.path_cells_to_source() == py.path_cells_to_source()
         assert nat.expansions == py.expansions
         u = gp.node(robot)
         assert nat.next_node(u) == py.next_node(u)
