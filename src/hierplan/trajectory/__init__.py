@@ -10,6 +10,7 @@ from hierplan.trajectory.certificate import Certificate, certify
 from hierplan.trajectory.errors import PlanInputError, SplineError, TrajectoryError
 from hierplan.trajectory.flatness import FlatState, heading, speed, turn_rate, wheel_speeds
 from hierplan.trajectory.guess import rollout_guess, shifted_guess
+from hierplan.trajectory.monolithic import MonolithicOCP, MonolithicResult
 from hierplan.trajectory.ocp import SOLVERS, FeasibleSetOCP, InitialState, OCPConfig, OCPResult
 from hierplan.trajectory.rhc import (
     PlannerState,
@@ -28,6 +29,8 @@ __all__ = [
     "FeasibleSetOCP",
     "FlatState",
     "InitialState",
+    "MonolithicOCP",
+    "MonolithicResult",
     "OCPConfig",
     "OCPResult",
     "PlanInputError",

@@ -46,6 +46,10 @@ class SplineBasis:
     pieces: int = 8
     smoothness: int = 3
     horizon: float = 4.0
+    #: Length (s) of the first piece; the others share the rest equally. ``None``: uniform.
+    #: A shorter first piece keeps the piece boundaries of consecutive receding-horizon plans
+    #: on one absolute time grid (see :mod:`hierplan.trajectory.rhc`).
+    first_piece: float | None = None
 
     def __post_init__(self) -> None:
         if self.degree < 1:
@@ -58,6 +62,11 @@ class SplineBasis:
             )
         if not (np.isfinite(self.horizon) and self.horizon > 0):
             raise SplineError(f"horizon must be a positive number of seconds, got {self.horizon}")
+        if self.first_piece is not None and not (
+            0.0 < self.first_piece <= self.horizon
+            and (self.pieces > 1 or self.first_piece == self.horizon)
+        ):
+            raise SplineError(f"first_piece must be in (0, horizon], got {self.first_piece}")
 
     @property
     def n_control(self) -> int:
@@ -66,8 +75,11 @@ class SplineBasis:
 
     @cached_property
     def breakpoints(self) -> FloatArray:
-        """The ``N + 1`` piece boundaries (s), uniform on ``[0, T]``."""
-        return np.linspace(0.0, self.horizon, self.pieces + 1)
+        """The ``N + 1`` piece boundaries (s) on ``[0, T]``."""
+        if self.first_piece is None or self.pieces == 1:
+            return np.linspace(0.0, self.horizon, self.pieces + 1)
+        rest = np.linspace(self.first_piece, self.horizon, self.pieces)
+        return np.concatenate([[0.0], rest])
 
     @cached_property
     def knots(self) -> FloatArray:
@@ -86,7 +98,7 @@ class SplineBasis:
 
     def piece_of(self, t: float) -> int:
         """Index of the piece that contains time ``t`` (clipped to ``[0, T]``)."""
-        j = int(np.floor(np.clip(t, 0.0, self.horizon) / self.horizon * self.pieces))
+        j = int(np.searchsorted(self.breakpoints, np.clip(t, 0.0, self.horizon), side="right")) - 1
         return min(max(j, 0), self.pieces - 1)
 
     def design(self, times: ArrayLike, derivative: int = 0) -> FloatArray:

@@ -51,7 +51,7 @@ from typing import Any
 
 import casadi as ca
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from hierplan.geometry import ConvexPolygon
 from hierplan.trajectory.bspline import SplineBasis, SplineTrajectory
@@ -120,9 +120,20 @@ class OCPConfig:
     max_set_edges: int = 4
     continuity_weight: float = 10.0
 
-    def basis(self) -> SplineBasis:
-        """The spline structure."""
-        return SplineBasis(self.degree, self.pieces, self.smoothness, self.horizon)
+    @property
+    def piece_time(self) -> float:
+        """Nominal duration (s) of one piece, ``T / N``."""
+        return self.horizon / self.pieces
+
+    def basis(self, phase: float = 0.0) -> SplineBasis:
+        """The spline structure; with ``phase`` (s, in ``[0, T/N)``) the first piece is that much
+        shorter and the horizon ends that much earlier, so the later pieces stay on the grid."""
+        if phase <= 0.0:
+            return SplineBasis(self.degree, self.pieces, self.smoothness, self.horizon)
+        d = self.piece_time
+        return SplineBasis(
+            self.degree, self.pieces, self.smoothness, self.horizon - phase, first_piece=d - phase
+        )
 
     def validate(self) -> None:
         """Raise :class:`PlanInputError` naming the first unusable field."""
@@ -184,13 +195,17 @@ class OCPResult:
     trajectory: SplineTrajectory | None
     certificate: Certificate | None
     control_points: FloatArray | None
+    #: CPU time (ms) of this process during the solve: the cost without the waiting for the
+    #: CPU that other processes cause on a loaded machine.
+    cpu_ms: float = 0.0
 
 
 class _Structure:
     """One built NLP: the CasADi solver and the index layout of its parameters and constraints."""
 
-    def __init__(self, robot: Robot, cfg: OCPConfig, m: int) -> None:
-        basis = cfg.basis()
+    def __init__(self, robot: Robot, cfg: OCPConfig, m: int, phase: float = 0.0) -> None:
+        basis = cfg.basis(phase)
+        self.basis = basis
         self.m = m
         n, N = basis.n_control, basis.pieces
         umax, umin, L = robot.max_wheel_speed, robot.min_wheel_speed, robot.wheel_separation
@@ -203,7 +218,13 @@ class _Structure:
         # turn) and ``collocation`` evenly spaced points in every piece up to its end.
         frac = np.arange(1, cfg.collocation + 1) / cfg.collocation
         tc = np.concatenate(
-            [[0.0], *[basis.breakpoints[j] + frac * (cfg.horizon / N) for j in range(N)]]
+            [
+                [0.0],
+                *[
+                    basis.breakpoints[j] + frac * (basis.breakpoints[j + 1] - basis.breakpoints[j])
+                    for j in range(N)
+                ],
+            ]
         )
         self.tc = tc
         M1, M2 = ca.DM(basis.design(tc, 1)), ca.DM(basis.design(tc, 2))
@@ -239,7 +260,7 @@ class _Structure:
         g.append(h[0] * s10[0] + h[1] * s10[1])  # ... and forward: the speed v0
         g.append(s20 - acc)  # acceleration continuity (bounds switch it on or off)
         G = ca.vertcat(*g)
-        ST = ca.mtimes(ca.DM(basis.design([cfg.horizon])), X).T
+        ST = ca.mtimes(ca.DM(basis.design([basis.horizon])), X).T
         reach = umax * cfg.horizon
         f = ca.sumsqr(ST - tgt) / reach**2 + cfg.accel_weight * ca.sumsqr(d2) / len(tc) * (
             cfg.horizon**2 / umax**2
@@ -259,7 +280,6 @@ class _Structure:
         # a poor guess; warm receding-horizon steps use ``cfg.solver`` (see _build).
         self.solver = _build(nlp, "ipopt", cfg.max_iter, warm=False)
         self.warm_solver = _build(nlp, cfg.solver, cfg.max_iter, warm=True)
-        self.duals: tuple[FloatArray, FloatArray] | None = None
         self.n, self.N, self.n_ineq, self.ng = n, N, n_ineq, int(G.shape[0])
         self.vmin, self.umax = vmin, umax
         # Distance from P0 to P1 at full speed: S'(0) = d (P1 - P0) / (t_{d+1} - t_1).
@@ -340,14 +360,21 @@ class FeasibleSetOCP:
         self.config = config or OCPConfig()
         self.config.validate()
         self.basis = self.config.basis()
-        self._structures: dict[int, _Structure] = {}
+        self._structures: dict[tuple[int, int], _Structure] = {}
+        self._duals: dict[int, tuple[FloatArray, FloatArray]] = {}
 
-    def structure(self, max_edges: int) -> _Structure:
-        """The built NLP for sets of up to ``max_edges`` edges (rounded up to a bucket)."""
+    def phase_basis(self, phase: float) -> SplineBasis:
+        """The spline of a solve at ``phase`` (s): see :meth:`OCPConfig.basis`."""
+        return self.config.basis(phase)
+
+    def structure(self, max_edges: int, phase: float = 0.0) -> _Structure:
+        """The built NLP for sets of ``max_edges`` edges and the given phase (s, rounded to
+        1 ms); each is built once and cached."""
         m = max(3, max_edges)
-        if m not in self._structures:
-            self._structures[m] = _Structure(self.robot, self.config, m)
-        return self._structures[m]
+        key = (m, round(phase * 1000))
+        if key not in self._structures:
+            self._structures[key] = _Structure(self.robot, self.config, m, key[1] / 1000)
+        return self._structures[key]
 
     def warm_up(self) -> None:
         """Build the default structure now (takes a fraction of a second), not at the first solve."""
@@ -356,15 +383,17 @@ class FeasibleSetOCP:
     def solve(
         self,
         state: InitialState,
-        target: Sequence[float],
+        target: ArrayLike,
         piece_sets: Sequence[ConvexPolygon],
         guess: FloatArray,
         start_time: float = 0.0,
         warm: bool = False,
+        phase: float = 0.0,
     ) -> OCPResult:
         """Solve from ``state`` towards ``target`` (m) with piece ``j`` inside ``piece_sets[j]``.
 
-        ``guess`` (n x 2) is the initial point (e.g. the previous plan shifted by one period);
+        ``phase`` (s) shortens the first piece (see :meth:`OCPConfig.basis`). ``guess``
+        (n x 2) is the initial point (e.g. the previous plan shifted by one period);
         with ``warm`` the multipliers of the last successful solve of the same structure are
         reused and the barrier starts small (a receding-horizon step).
         The result is ``ok`` only when the solver converged and :func:`certify` accepts the
@@ -374,7 +403,9 @@ class FeasibleSetOCP:
             PlanInputError: NaN in the state, target or guess; wrong number of sets.
         """
         state.validate()
-        cfg, basis = self.config, self.basis
+        cfg = self.config
+        st = self.structure(max(len(s.b) for s in piece_sets), phase) if piece_sets else None
+        basis = st.basis if st is not None else self.basis
         tgt = np.asarray(target, dtype=np.float64)
         if tgt.shape != (2,) or not np.all(np.isfinite(tgt)):
             raise PlanInputError(f"target must be two finite numbers, got {target!r}")
@@ -387,7 +418,7 @@ class FeasibleSetOCP:
             raise PlanInputError(
                 f"guess must be finite control points of shape ({basis.n_control}, 2)"
             )
-        st = self.structure(max(len(s.b) for s in piece_sets))
+        assert st is not None
         m = st.m
         p0 = np.array([state.x, state.y])
         h = np.array([math.cos(state.theta), math.sin(state.theta)])
@@ -430,16 +461,20 @@ class FeasibleSetOCP:
         lbx[n] = ubx[n] = p0[1]
         x0 = guess.T.ravel().copy()
         x0[0], x0[n] = p0
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         args: dict[str, Any] = {"x0": x0, "p": p, "lbg": lbg, "ubg": ubg, "lbx": lbx, "ubx": ubx}
         solver = st.solver
         if warm:
             solver = st.warm_solver
-            if st.duals is not None:
-                args["lam_x0"], args["lam_g0"] = st.duals
+            # The phases of one edge count share the constraint layout: the multipliers of the
+            # previous step (whatever its phase) are the best start.
+            duals = self._duals.get(st.m)
+            if duals is not None:
+                args["lam_x0"], args["lam_g0"] = duals
         with quiet():
             sol = solver(**args)
         ms = (time.perf_counter() - t0) * 1e3
+        cpu = (time.process_time() - c0) * 1e3
         try:
             stats = solver.stats()
         except RuntimeError:  # some plugins fail to report a status string on error
@@ -453,13 +488,15 @@ class FeasibleSetOCP:
         # a too-small step or the iteration limit is still used when the certificate holds.
         usable = bool(stats.get("success", False)) or status in _USABLE
         if not usable or not np.all(np.isfinite(cp)):
-            return OCPResult(False, status, iters, ms, cost, None, None, cp)
-        st.duals = (
+            return OCPResult(False, status, iters, ms, cost, None, None, cp, cpu)
+        self._duals[st.m] = (
             np.asarray(sol["lam_x"], dtype=np.float64).ravel(),
             np.asarray(sol["lam_g"], dtype=np.float64).ravel(),
         )
         traj = SplineTrajectory(basis, cp, start_time)
         cert = certify(traj, piece_sets, self.robot, state=state, tol=1e-6)
         if not cert.ok:
-            return OCPResult(False, f"certificate: {cert.reason}", iters, ms, cost, None, cert, cp)
-        return OCPResult(True, status, iters, ms, cost, traj, cert, cp)
+            return OCPResult(
+                False, f"certificate: {cert.reason}", iters, ms, cost, None, cert, cp, cpu
+            )
+        return OCPResult(True, status, iters, ms, cost, traj, cert, cp, cpu)

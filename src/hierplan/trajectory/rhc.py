@@ -25,6 +25,7 @@ import enum
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -108,6 +109,7 @@ class StepReport:
     state: PlannerState
     message: str
     solve_ms: float
+    cpu_ms: float
     iterations: int
     solver_status: str
     waypoint_index: int
@@ -189,6 +191,8 @@ class RecedingHorizonPlanner:
         # What the wheel commands follow, replaced as ONE attribute so that a thread calling
         # command() while another runs step() always sees a consistent pair.
         self._motion = _Motion(None, None)
+        self._epoch: float | None = None
+        self._assigned: list[tuple[float, float, int]] = []
 
     # -- inputs -------------------------------------------------------------------------------
 
@@ -209,6 +213,7 @@ class RecedingHorizonPlanner:
         if not np.all(np.isfinite(wp)):
             raise PlanInputError("a waypoint is NaN or infinite")
         self.sets = list(sets)
+        self._assigned = []  # set indices of the old plan refer to the old sets
         self.waypoints = wp
         self.waypoint_index = 1
         self.progress = 0
@@ -290,6 +295,39 @@ class RecedingHorizonPlanner:
                 return max(ks)
         return int(np.argmax(margins))
 
+    def _carry_sets(
+        self, t: float, basis: Any, guess: FloatArray, supports: Sequence[range]
+    ) -> tuple[list[int], int]:
+        """Sets of the new pieces and how many were carried over: a piece on the same grid
+        interval as a piece of the last plan keeps that piece's set; the pieces beyond the last
+        plan are assigned from the guess."""
+        bp = t + basis.breakpoints
+        out: list[int] = []
+        n_old = 0
+        for j in range(basis.pieces):
+            mid = 0.5 * (bp[j] + bp[j + 1])
+            old = [kk for (a, b, kk) in self._assigned if a - 1e-6 <= mid <= b + 1e-6]
+            if old:
+                out.append(max(old[0], out[-1] if out else 0))
+                n_old += 1
+            else:
+                first = out[-1] if out else self.progress
+                out.extend(assign_sets(guess, supports[j:], self.sets, first))
+                break
+        return out, n_old
+
+    def _target(self, wp: FloatArray, last: int) -> FloatArray:
+        """The waypoint, or, when it lies beyond the last piece's set, the point nearest to it
+        in that set's overlap with the furthest later set it meets (so the next solve can assign
+        pieces there)."""
+        if self.sets[last].contains(wp, 1e-3):
+            return wp
+        for k2 in range(len(self.sets) - 1, last, -1):
+            pulled = _overlap_target(self.sets[last], self.sets[k2], wp)
+            if pulled is not None:
+                return pulled
+        return wp
+
     def _report(
         self, state: PlannerState, msg: str, res: OCPResult | None, sets: Sequence[int] = ()
     ) -> StepReport:
@@ -297,6 +335,7 @@ class RecedingHorizonPlanner:
             state=state,
             message=msg,
             solve_ms=res.solve_ms if res else 0.0,
+            cpu_ms=res.cpu_ms if res else 0.0,
             iterations=res.iterations if res else 0,
             solver_status=res.status if res else "",
             waypoint_index=self.waypoint_index,
@@ -324,8 +363,17 @@ class RecedingHorizonPlanner:
 
         p = np.array([x, y])
         self.progress = self._current_set(p)
-        basis = self.basis
         traj = self.trajectory
+        # Piece boundaries stay on one absolute grid (epoch + i T/N): the solve at time t uses
+        # the structure whose first piece ends at the next grid point, so the previous plan,
+        # restricted to the new horizon, is exactly representable and keeps its sets.
+        if self._epoch is None or traj is None:
+            self._epoch = t
+        dp = self.config.ocp.piece_time
+        nph = max(1, round(dp / self.config.period))
+        k = round(((t - self._epoch) % dp) / dp * nph) % nph
+        phase = k * dp / nph
+        basis = self.ocp.phase_basis(phase)
         cont: InitialState | None = None
         if traj is not None and self._stop is None and traj.start_time <= t <= traj.end_time:
             tau = t - traj.start_time
@@ -338,45 +386,48 @@ class RecedingHorizonPlanner:
                 acc = (a_t * c - a_n * s, a_t * s + a_n * c)
                 cont = InitialState(x, y, th, speed=v, accel=acc)
         route = [p, *self.waypoints[self.waypoint_index :]]
+        supports = [basis.support(j) for j in range(basis.pieces)]
+        fresh = rollout_guess(basis, self.robot, (x, y, th), route)
+        plans: list[tuple[InitialState, FloatArray, bool, list[int]]] = []
         if traj is not None and traj.end_time > t:
             guess = shifted_guess(traj, basis, t)
             guess += p - guess[0]
-        else:
-            guess = rollout_guess(basis, self.robot, (x, y, th), route)
-        supports = [basis.support(j) for j in range(basis.pieces)]
-        assign = assign_sets(guess, supports, self.sets, self.progress)
+            start = cont or InitialState(x, y, th)
+            assign, n_old = self._carry_sets(t, basis, guess, supports)
+            plans.append((start, guess, cont is not None, assign))
+            if n_old < len(assign) and assign[n_old:] != [assign[n_old - 1]] * (
+                len(assign) - n_old
+            ):
+                # The conservative variant: the new tail stays in the last plan's final set,
+                # which the last plan shows to be reachable (recursive feasibility).
+                keep = assign[:n_old] + [assign[n_old - 1]] * (len(assign) - n_old)
+                plans.append((start, guess, cont is not None, keep))
+        # Cold: a fresh rollout, sets assigned from it, no continuity.
+        plans.append(
+            (
+                InitialState(x, y, th),
+                fresh,
+                False,
+                assign_sets(fresh, supports, self.sets, self.progress),
+            )
+        )
         wp = self.waypoints[self.waypoint_index]
-        target = wp
-        last = assign[-1]
-        if not self.sets[last].contains(wp, 1e-3):
-            # Pull the end of the plan into the overlap with the furthest later set it meets.
-            for k2 in range(len(self.sets) - 1, last, -1):
-                pulled = _overlap_target(self.sets[last], self.sets[k2], wp)
-                if pulled is not None:
-                    target = pulled
-                    break
-        piece_sets = [self.sets[k] for k in assign]
-
-        # First the warm step (soft continuity, the shifted previous plan as the guess); if it
-        # fails, once more cold from a fresh rollout without continuity.
-        free = InitialState(x, y, th)
-        attempts: list[tuple[InitialState, FloatArray, bool]] = [
-            (cont or free, guess, cont is not None)
-        ]
-        if traj is not None:
-            fresh = rollout_guess(basis, self.robot, (x, y, th), route)
-            attempts.append((free, fresh, False))
         res: OCPResult | None = None
-        total_ms = 0.0
-        for state, g, warm in attempts:
-            res = self.ocp.solve(state, target, piece_sets, g, start_time=t, warm=warm)
+        total_ms = total_cpu = 0.0
+        for state, g, warm, assign in plans:
+            target = self._target(wp, assign[-1])
+            piece_sets = [self.sets[k] for k in assign]
+            res = self.ocp.solve(state, target, piece_sets, g, start_time=t, warm=warm, phase=phase)
             total_ms += res.solve_ms
+            total_cpu += res.cpu_ms
             if res.ok:
                 break
         assert res is not None
-        res = replace(res, solve_ms=total_ms)
+        res = replace(res, solve_ms=total_ms, cpu_ms=total_cpu)
         if res.ok and res.trajectory is not None:
             self._motion = _Motion(res.trajectory, None)
+            bp = t + basis.breakpoints
+            self._assigned = [(bp[j], bp[j + 1], kk) for j, kk in enumerate(assign)]
             end = res.trajectory.local(basis.horizon)
             if (
                 math.hypot(end[0] - wp[0], end[1] - wp[1]) < self.config.advance_threshold

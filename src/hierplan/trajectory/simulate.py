@@ -42,6 +42,7 @@ class ClosedLoopResult:
     reached_goal: bool
     samples: list[Sample] = field(default_factory=list)
     solve_ms: list[float] = field(default_factory=list)
+    cpu_ms: list[float] = field(default_factory=list)
     reports: list[StepReport] = field(default_factory=list)
     message: str = ""
 
@@ -104,6 +105,7 @@ def simulate(
         out.reports.append(rep)
         if rep.solve_ms > 0:
             out.solve_ms.append(rep.solve_ms)
+            out.cpu_ms.append(rep.cpu_ms)
         for i in range(n_sub):
             ts = t + i * dt
             ul, ur = rhc.command(ts)

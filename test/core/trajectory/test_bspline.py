@@ -85,3 +85,21 @@ def test_bad_control_points_are_refused() -> None:
     cp[2, 1] = np.nan
     with pytest.raises(SplineError, match="NaN"):
         SplineTrajectory(b, cp)
+
+
+def test_a_shorter_first_piece_keeps_the_grid_and_represents_the_restricted_curve() -> None:
+    # A plan on [0, 4] with pieces of 0.5 s; 0.2 s later the new plan's first piece is 0.3 s
+    # long, so its breakpoints fall on the same absolute grid, and the old curve restricted to
+    # [0.2, 4] is exactly a spline of the new basis (no fitting error).
+    old = SplineBasis(3, 8, 3, 4.0)
+    new = SplineBasis(3, 8, 3, 3.8, first_piece=0.3)
+    np.testing.assert_allclose(new.breakpoints[1:] + 0.2, old.breakpoints[1:], atol=1e-12)
+    cp = np.random.default_rng(5).normal(size=(old.n_control, 2))
+    tr = SplineTrajectory(old, cp)
+    t = np.linspace(0.0, 3.8, 60)
+    fit = new.fit(t, tr.local(t + 0.2))
+    np.testing.assert_allclose(new.design(t) @ fit, tr.local(t + 0.2), atol=1e-9)
+    assert new.piece_of(0.1) == 0
+    assert new.piece_of(0.35) == 1
+    with pytest.raises(SplineError, match="first_piece"):
+        SplineBasis(3, 8, 3, 4.0, first_piece=5.0)
