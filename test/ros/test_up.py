@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import io
 import json
+import signal
+import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -12,7 +14,7 @@ import pytest
 
 from hierplan.runtime.graph import free_port
 from hierplan.runtime.procman import ProcessManager, ros_node_spec
-from test.harness import Probe
+from test.harness import Graph, NodeProcess, Probe
 
 pytestmark = pytest.mark.ros
 
@@ -74,3 +76,64 @@ def test_stop_ends_with_motors_off(probe: Probe, tmp_path: Path) -> None:
     assert any(line.startswith("[qwerk_emulator]") for line in text.splitlines())
     assert (tmp_path / "logs" / "terk_bridge.log").read_text()
     assert [e.name for e in pm.exits if not e.expected] == []
+
+
+def _up(graph: Graph, *args: str) -> NodeProcess:
+    return graph.start("up", [sys.executable, "-m", "hierplan.cli", "up", *args])
+
+
+def _wait_for_line(proc: NodeProcess, text: str, timeout: float) -> None:
+    deadline = time.monotonic() + timeout
+    while text not in proc.log():
+        assert proc.running, f"'up' ended early:\n{proc.log()[-4000:]}"
+        assert time.monotonic() < deadline, f"no {text!r} in:\n{proc.log()[-4000:]}"
+        time.sleep(0.2)
+
+
+@pytest.mark.slow
+def test_up_runs_the_graph_and_ctrl_c_stops_it_motors_off(
+    graph: Graph, probe: Probe, tmp_path: Path
+) -> None:
+    from geometry_msgs.msg import PoseStamped
+
+    from hierplan.ros.qos import LATCHED
+
+    cmd_log = tmp_path / "commands.jsonl"
+    up = _up(graph, "--time-scale", "2", "-p", f"qwerk_emulator.command_log={cmd_log}")
+    goal = PoseStamped()
+    goal.header.frame_id = "map"
+    goal.pose.position.x, goal.pose.position.y, goal.pose.orientation.w = 3.4, 2.19, 1.0
+    probe.node.create_publisher(PoseStamped, "goal_pose", LATCHED).publish(goal)
+    # Every node's output comes through with its prefix, and the robot is driven.
+    for node in ("qwerk_emulator", "terk_bridge", "sim_camera", "localiser", "global_planner"):
+        _wait_for_line(up, f"[{node}]", 60.0)
+    deadline = time.monotonic() + 120.0
+    while not (cmd_log.exists() and any(not c["off"] for c in commands(cmd_log))):
+        assert up.running, up.log()[-4000:]
+        assert time.monotonic() < deadline, "no driving command reached the emulator"
+        probe.executor.spin_once(timeout_sec=0.2)
+    up.signal(signal.SIGINT)  # Ctrl-C
+    deadline = time.monotonic() + 60.0
+    while up.running:
+        assert time.monotonic() < deadline, "up did not stop"
+        time.sleep(0.1)
+    assert up.proc.returncode == 0, up.log()[-4000:]
+    log = commands(cmd_log)
+    assert log[-1]["off"] is True, log[-3:]
+    text = up.log()
+    assert "stopping: planners, then terk_bridge (motors off), then qwerk_emulator" in text
+    assert "died" not in text
+
+
+@pytest.mark.slow
+def test_up_reports_a_node_that_dies_and_stops_the_graph(graph: Graph, tmp_path: Path) -> None:
+    up = _up(graph, "-p", f"qwerk_emulator.world_file={tmp_path / 'missing.yaml'}")
+    deadline = time.monotonic() + 90.0
+    while up.running:
+        assert time.monotonic() < deadline, up.log()[-4000:]
+        time.sleep(0.2)
+    text = up.log()
+    assert up.proc.returncode == 1, text[-4000:]
+    assert "node 'qwerk_emulator' died (exit code" in text
+    assert "its last lines:" in text
+    assert "stopping the graph because a node died" in text

@@ -150,6 +150,14 @@ def scenario_graph(cfg: GraphConfig, root: Path | None = None) -> list[NodeSpec]
             "horizon": 5.0 if cfg.unknown else 4.0,
         },
     }
+    if cfg.time_scale > 1.0:
+        # Faster than real time the machine has the same wall-clock budget: keep the wall rate
+        # of the periodic work (camera frames, physics steps, wheel commands) at its real-time
+        # value by lowering the rates in simulated Hz, within sane floors.
+        k = cfg.time_scale
+        params["sim_camera"]["rate"] = max(5.0, 30.0 / k)
+        params["qwerk_emulator"]["rate"] = max(20.0, 100.0 / k)
+        params["rhc_planner"]["command_rate"] = max(10.0, 50.0 / k)
     if cfg.unknown and world.unknown is not None:
         # The grid of the paper's unknown-map experiment: cells of field width / grid columns.
         params["global_planner"]["grid_resolution"] = world.width / world.unknown.grid_cells[0]

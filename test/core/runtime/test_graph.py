@@ -63,6 +63,10 @@ def test_time_scale_goes_to_the_emulator_and_sim_time_to_the_rest(tmp_path: Path
             assert "use_sim_time" not in p
         else:
             assert p["use_sim_time"] == "true", s.name
+    by = {s.name: params_of(s.argv) for s in specs}
+    assert float(by["sim_camera"]["rate"]) == pytest.approx(7.5)  # 30 frames per wall second
+    assert float(by["qwerk_emulator"]["rate"]) == pytest.approx(25.0)
+    assert float(by["rhc_planner"]["command_rate"]) == pytest.approx(12.5)
 
 
 def test_unknown_scenario_and_overrides(tmp_path: Path) -> None:
