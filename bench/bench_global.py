@@ -194,6 +194,7 @@ def main(argv: list[str]) -> None:
 
     print(
         "| obstacles | world | field (m) | triangles | C-space | triangulation | search | feasible sets | total (median) | total p95 |"
+        " total min | CPU (median) | CPU min | replan, same map |"
     )
     print("|---:|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     for r in rows:
