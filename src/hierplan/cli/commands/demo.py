@@ -56,6 +56,14 @@ def register(sub: Any) -> None:
     )
     p.add_argument("--out", type=Path, help="output directory (default out/demo/ in the checkout)")
     p.add_argument(
+        "--stall",
+        type=float,
+        default=45.0,
+        metavar="S",
+        help="give up when the robot got no 2 cm closer to the goal for S wall seconds "
+        "(default 45; 0: never)",
+    )
+    p.add_argument(
         "--image-rate",
         type=float,
         default=5.0,
@@ -91,10 +99,25 @@ def _status_line(mon: Any) -> str:
     return ", ".join(parts) or "no status yet"
 
 
+def _blame(mon: Any) -> str:
+    """The statuses that explain a stuck run: every node not reporting OK, by name."""
+    from hierplan.runtime.report import STATUS_NAMES
+
+    bad = [
+        f"{node} {STATUS_NAMES.get(st.code, st.code)}: {st.message}"
+        for node, st in sorted(mon.statuses.items())
+        if st.code != 0
+    ]
+    return "; ".join(bad) or "every node reports OK"
+
+
 def run(args: argparse.Namespace) -> int:
     """Run the demo; see the module docstring."""
     if not args.timeout > 0:
         print(f"hierplan demo: --timeout must be > 0, got {args.timeout}", file=sys.stderr)
+        return EXIT_INVALID
+    if not args.stall >= 0:
+        print(f"hierplan demo: --stall must be >= 0, got {args.stall}", file=sys.stderr)
         return EXIT_INVALID
     try:
         world_arg, world = resolve_world(args.world, args.unknown)
@@ -139,6 +162,7 @@ def run(args: argparse.Namespace) -> int:
             pm.start_all(specs)
             pm.say(f"started {len(specs)} nodes; logs in {out / 'logs'}")
             next_report = time.monotonic()
+            best = (float("inf"), time.monotonic())  # closest distance so far, when
             while True:
                 ses.executor.spin_once(timeout_sec=0.05)
                 dead = [e for e in pm.poll() if not e.expected]
@@ -158,6 +182,15 @@ def run(args: argparse.Namespace) -> int:
                 elapsed = time.monotonic() - wall0
                 if elapsed > args.timeout:
                     outcome = f"timeout after {args.timeout:g} s"
+                    break
+                d_now = mon.distance_to_goal()
+                if d_now is not None and d_now < best[0] - 0.02:
+                    best = (d_now, time.monotonic())
+                if args.stall > 0 and time.monotonic() - best[1] > args.stall:
+                    outcome = (
+                        f"stalled: no progress towards the goal for {args.stall:g} s "
+                        f"({_blame(mon)})"
+                    )
                     break
                 if time.monotonic() >= next_report:
                     next_report += args.progress_period
@@ -202,6 +235,9 @@ def run(args: argparse.Namespace) -> int:
         print(f"demo: no summary from the bag: {exc}", file=sys.stderr)
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     _print_summary(summary, out)
+    if outcome != "goal reached":
+        for node, text in sorted(summary.get("last_status", {}).items()):
+            print(f"  last status {node}: {text}")
     reached = bool(summary.get("goal_reached")) and outcome == "goal reached"
     return EXIT_OK if reached else EXIT_NO_ANSWER
 
