@@ -20,6 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from hierplan.grid import native
 from hierplan.grid.errors import GridError, GridQueryError
 from hierplan.grid.graph import GridGraph
 from hierplan.grid.occupancy import BoolArray, OccupancyGrid
@@ -133,6 +134,10 @@ class Explorer:
         self.robot = (int(robot[0]), int(robot[1]))
         self.graph.node(self.goal)
         self.graph.node(self.robot)
+        if self.backend == "native":
+            # One-off setup (the kernels' view of the graph) outside the timed searches, for
+            # A* as for the incremental searches (whose constructors do it).
+            native.prepare(self.graph)
         self._inc: IncrementalSearch | None = None
         if algorithm != "astar":
             self._inc = incremental_search(

@@ -33,6 +33,7 @@ __all__ = [
     "available",
     "load_library",
     "native_astar",
+    "prepare",
     "resolve_backend",
 ]
 
@@ -237,6 +238,12 @@ class _View:
             0,
         )
         self.lock = threading.Lock()
+        # The cell of every node, built once: a path then becomes a list of these shared
+        # tuples without creating new objects per search (the padding ring maps to -1 / w).
+        xs = list(range(-1, graph.stride - 1))
+        self.cells: list[tuple[int, int]] = [
+            (x, y) for y in range(-1, graph.size // graph.stride - 1) for x in xs
+        ]
 
 
 def _view(graph: GridGraph) -> _View:
@@ -247,10 +254,18 @@ def _view(graph: GridGraph) -> _View:
     return v
 
 
-def _cells(graph: GridGraph, nodes: np.ndarray) -> list[tuple[int, int]]:
-    """Cells ``(col, row)`` of a node array (vectorised ``GridGraph.path_cells``)."""
-    y, x = np.divmod(nodes, graph.stride)
-    return list(zip((x - 1).tolist(), (y - 1).tolist(), strict=True))
+def _cells(view: _View, nodes: np.ndarray) -> list[tuple[int, int]]:
+    """Cells ``(col, row)`` of a node array (``GridGraph.path_cells`` from the cell table)."""
+    return list(map(view.cells.__getitem__, nodes.tolist()))
+
+
+def prepare(graph: GridGraph) -> None:
+    """Set up the native view of ``graph`` now (else the first search does it).
+
+    Raises:
+        GridError: the native library is missing.
+    """
+    _view(graph)
 
 
 def native_astar(
@@ -276,7 +291,7 @@ def native_astar(
             ctypes.byref(length),
             ctypes.byref(exp),
         )
-        cells = _cells(graph, v.a_path[: n_out.value]) if rc == 1 else None
+        cells = _cells(v, v.a_path[: n_out.value]) if rc == 1 else None
     if cells is None:
         return None, math.inf, int(exp.value)
     return cells, float(length.value), int(exp.value)
@@ -398,7 +413,7 @@ class NativeLPAStar:
     def path_cells_to_source(self) -> list[tuple[int, int]] | None:
         """Cells ``(col, row)`` from the target to the source (None: no path)."""
         n = self._trace()
-        return None if n < 0 else _cells(self.graph, self._path[:n])
+        return None if n < 0 else _cells(self._v, self._path[:n])
 
 
 class NativeDStarLite(NativeLPAStar):
