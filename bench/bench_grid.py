@@ -3,12 +3,18 @@
 Run: ``.venv/bin/python -m bench.bench_grid [--quick]``. Prints Markdown tables and writes
 ``out/bench/grid.json``. Needs the Moving AI files in ``<repo>/../shared/movingai``.
 
-1. A* on the 512 x 512 Moving AI maps against ``networkx.astar_path`` on the same 8-connected
-   grid graph (same weights, same octile heuristic), same scenario rows, same run. networkx's
-   expansions are counted by wrapping its adjacency map (``astar_path`` reads ``G._adj[u]``
-   once per expanded node) in a separate run, so its timed run is unmodified.
-2. Traverses of unknown terrain with a sensor horizon of 10 cells: total expansions and
-   planning time of D* Lite and LPA* against A* from scratch at every replan.
+1. A* on the 512 x 512 Moving AI maps, both backends (native C kernels and pure Python),
+   against ``networkx.astar_path`` on the same 8-connected grid graph (same weights, same
+   octile heuristic), same scenario rows, same run. networkx's expansions are counted by
+   wrapping its adjacency map (``astar_path`` reads ``G._adj[u]`` once per expanded node) in a
+   separate run, so its timed run is unmodified. The two backends must report the same
+   expansions (checked).
+2. Traverses of unknown terrain with a sensor horizon of 10 cells, for each backend: total
+   expansions and planning time of D* Lite and LPA* against A* from scratch at every replan.
+   Each traverse is timed ``repeats`` times (the same for every algorithm of a backend, the
+   algorithms interleaved) and the fastest run counts, which filters out most of the load of
+   the shared machine; expansions are deterministic and must agree between the backends
+   (checked).
 """
 
 from __future__ import annotations
@@ -24,12 +30,22 @@ from typing import Any
 import networkx as nx
 import numpy as np
 
-from hierplan.grid import GridGraph, OccupancyGrid, astar, explore, read_map, read_scenarios
+from hierplan.grid import (
+    GridGraph,
+    OccupancyGrid,
+    astar,
+    explore,
+    read_map,
+    read_scenarios,
+    resolve_backend,
+)
 
 REPO = Path(__file__).resolve().parent.parent
 MOVINGAI = REPO.parent / "shared" / "movingai"
 OUT = REPO / "out" / "bench" / "grid.json"
 SQRT2 = math.sqrt(2.0)
+BACKENDS = ("native", "python")
+ALGS = ("astar", "lpastar", "dstar-lite")
 
 
 class _CountingAdj(dict[Any, Any]):
@@ -71,7 +87,7 @@ def octile(a: tuple[int, int], b: tuple[int, int]) -> float:
 
 
 def bench_astar(maps: list[str], rows_per_map: int) -> list[dict[str, Any]]:
-    """Our A* vs networkx.astar_path on the same rows; returns one record per map."""
+    """Both backends' A* vs networkx.astar_path on the same rows; one record per map."""
     out = []
     for name in maps:
         grid = read_map(MOVINGAI / f"{name}.map")
@@ -80,22 +96,28 @@ def bench_astar(maps: list[str], rows_per_map: int) -> list[dict[str, Any]]:
         picks = np.linspace(len(scen) // 2, 3 * len(scen) // 4, rows_per_map).round().astype(int)
         rows = [scen[i] for i in picks]
         graph = GridGraph(grid, connectivity=8)
+        astar(graph, rows[0].start, rows[0].start, "native")  # load the library, untimed
         t0 = time.perf_counter()
         G = nx_grid(grid)
         build_s = time.perf_counter() - t0
-        ours_exp = nx_exp = 0
-        ours_s = nx_s = 0.0
+        exp = dict.fromkeys(BACKENDS, 0)
+        secs = dict.fromkeys(BACKENDS, 0.0)
+        nx_exp = 0
+        nx_s = 0.0
         for s in rows:
-            t0 = time.perf_counter()
-            res = astar(graph, s.start, s.goal)
-            ours_s += time.perf_counter() - t0
-            ours_exp += res.expansions
+            for be in BACKENDS:
+                t0 = time.perf_counter()
+                res = astar(graph, s.start, s.goal, be)
+                secs[be] += time.perf_counter() - t0
+                exp[be] += res.expansions
+                if not math.isclose(res.length, s.optimal, rel_tol=1e-5):
+                    raise RuntimeError(f"{name} row {s.index} ({be}): {res.length} != {s.optimal}")
+            if exp["native"] != exp["python"]:
+                raise RuntimeError(f"{name} row {s.index}: the backends' expansions differ")
             t0 = time.perf_counter()
             p = nx.astar_path(G, s.start, s.goal, heuristic=octile, weight="weight")
             nx_s += time.perf_counter() - t0
             nx_len = nx.path_weight(G, p, "weight")
-            if not (math.isclose(res.length, s.optimal, rel_tol=1e-5)):
-                raise RuntimeError(f"{name} row {s.index}: ours {res.length} != {s.optimal}")
             if not math.isclose(nx_len, s.optimal, rel_tol=1e-5):
                 raise RuntimeError(f"{name} row {s.index}: networkx {nx_len} != {s.optimal}")
             # Count networkx's expansions in a separate, untimed run.
@@ -107,57 +129,83 @@ def bench_astar(maps: list[str], rows_per_map: int) -> list[dict[str, Any]]:
             finally:
                 G._adj = plain
             nx_exp += _CountingAdj.lookups
-        out.append(
-            {
-                "map": name,
-                "rows": [int(i) for i in picks],
-                "ours_expansions": ours_exp,
-                "ours_s": ours_s,
-                "ours_exp_per_s": ours_exp / ours_s,
-                "nx_expansions": nx_exp,
-                "nx_s": nx_s,
-                "nx_exp_per_s": nx_exp / nx_s,
-                "nx_build_s": build_s,
-                "time_speedup": nx_s / ours_s,
-                "rate_speedup": (ours_exp / ours_s) / (nx_exp / nx_s),
+        rec: dict[str, Any] = {
+            "map": name,
+            "rows": [int(i) for i in picks],
+            "expansions": exp["native"],
+            "nx_expansions": nx_exp,
+            "nx_s": nx_s,
+            "nx_exp_per_s": nx_exp / nx_s,
+            "nx_build_s": build_s,
+        }
+        for be in BACKENDS:
+            rec[be] = {
+                "s": secs[be],
+                "exp_per_s": exp[be] / secs[be],
+                "time_speedup_vs_nx": nx_s / secs[be],
+                "rate_speedup_vs_nx": (exp[be] / secs[be]) / (nx_exp / nx_s),
             }
-        )
+        rec["native_vs_python_time"] = secs["python"] / secs["native"]
+        out.append(rec)
         del G
     return out
 
 
-def bench_explore(cases: list[tuple[str, int, int | None]], horizon: int) -> list[dict[str, Any]]:
-    """Traverses per map: (map, number of start/goal pairs, step limit or None)."""
+def bench_explore(
+    cases: list[tuple[str, int, int | None]], horizon: int, repeats: dict[str, int]
+) -> list[dict[str, Any]]:
+    """Traverses per map and backend: (map, number of start/goal pairs, step limit or None)."""
     out = []
     for name, pairs, limit in cases:
         grid = read_map(MOVINGAI / f"{name}.map")
         scen = read_scenarios(MOVINGAI / f"{name}.map.scen")
         picks = np.linspace(len(scen) // 2, len(scen) - 1, pairs).round().astype(int)
-        rec: dict[str, Any] = {"map": name, "rows": [int(i) for i in picks], "max_steps": limit}
-        for alg in ("astar", "lpastar", "dstar-lite"):
-            exp = replans = steps = 0
-            ms = 0.0
-            statuses = []
+        for be in BACKENDS:
+            rec: dict[str, Any] = {
+                "map": name,
+                "backend": be,
+                "rows": [int(i) for i in picks],
+                "max_steps": limit,
+                "repeats": repeats[be],
+            }
+            # Repetitions interleave the algorithms (A*, LPA*, D* Lite, A*, ...) so that a
+            # change of the machine's load hits all of them alike; the fastest run counts.
+            best = {(int(i), alg): math.inf for i in picks for alg in ALGS}
+            runs: dict[tuple[int, str], Any] = {}
             for i in picks:
                 s = scen[i]
-                r = explore(grid, s.start, s.goal, sensor_horizon=horizon, algorithm=alg,
-                            max_steps=limit)  # fmt: skip
-                exp += r.expansions
-                ms += r.time_ms
-                replans += r.replans
-                steps += len(r.path) - 1
-                statuses.append(r.status)
-            rec[alg] = {
-                "expansions": exp,
-                "time_ms": ms,
-                "replans": replans,
-                "steps": steps,
-                "statuses": statuses,
-            }
-        for alg in ("lpastar", "dstar-lite"):
-            rec[alg]["expansions_vs_astar"] = rec[alg]["expansions"] / rec["astar"]["expansions"]
-            rec[alg]["time_vs_astar"] = rec[alg]["time_ms"] / rec["astar"]["time_ms"]
-        out.append(rec)
+                for _ in range(repeats[be]):
+                    for alg in ALGS:
+                        r = explore(grid, s.start, s.goal, sensor_horizon=horizon, algorithm=alg,
+                                    max_steps=limit, backend=be)  # fmt: skip
+                        best[int(i), alg] = min(best[int(i), alg], r.time_ms)
+                        runs[int(i), alg] = r
+            for alg in ALGS:
+                mine = [runs[int(i), alg] for i in picks]
+                exp = sum(r.expansions for r in mine)
+                ms = sum(best[int(i), alg] for i in picks)
+                replans = sum(r.replans for r in mine)
+                searches = replans + len(picks)
+                rec[alg] = {
+                    "expansions": exp,
+                    "time_ms": ms,
+                    "replans": replans,
+                    "searches": searches,
+                    "expansions_per_search": exp / searches,
+                    "ms_per_search": ms / searches,
+                    "steps": sum(len(r.path) - 1 for r in mine),
+                    "statuses": [r.status for r in mine],
+                }
+            for alg in ("lpastar", "dstar-lite"):
+                rec[alg]["expansions_vs_astar"] = (
+                    rec[alg]["expansions"] / rec["astar"]["expansions"]
+                )
+                rec[alg]["time_vs_astar"] = rec[alg]["time_ms"] / rec["astar"]["time_ms"]
+            out.append(rec)
+        a, b = out[-2], out[-1]
+        for alg in ALGS:
+            if a[alg]["expansions"] != b[alg]["expansions"]:
+                raise RuntimeError(f"{name} {alg}: the backends' expansions differ")
     return out
 
 
@@ -172,18 +220,22 @@ def main(argv: list[str]) -> None:
     rows = 1 if args.quick else 3
     maps512 = ["random512-10-0", "16room_000"] if args.quick else [
         "random512-10-0", "16room_000", "maze512-1-0"]  # fmt: skip
+    resolve_backend("native")  # fail now, not after a minute, when the library is missing
     t_all = time.perf_counter()
     astar_res = bench_astar(maps512, rows)
     print("### A* vs networkx.astar_path (8-connected, octile, same rows)\n")
-    print("| map | rows | our expansions | our exp/s | nx expansions | nx exp/s | time speed-up "
-          "| exp/s speed-up |")  # fmt: skip
-    print("|---|---|---|---|---|---|---|---|")
+    print("| map | rows | expansions (both backends) | nx expansions | nx exp/s "
+          "| Python exp/s | Python vs nx | native exp/s | native vs nx | native vs Python |")  # fmt: skip
+    print("|---|---|---|---|---|---|---|---|---|---|")
     for r in astar_res:
+        py, nat = r["python"], r["native"]
         print(
-            f"| {r['map']} | {len(r['rows'])} | {r['ours_expansions']} | "
-            f"{r['ours_exp_per_s']:,.0f} | {r['nx_expansions']} | {r['nx_exp_per_s']:,.0f} | "
-            f"{r['time_speedup']:.1f}x | {r['rate_speedup']:.1f}x |"
+            f"| {r['map']} | {len(r['rows'])} | {r['expansions']} | {r['nx_expansions']} | "
+            f"{r['nx_exp_per_s']:,.0f} | {py['exp_per_s']:,.0f} | "
+            f"{py['time_speedup_vs_nx']:.1f}x | {nat['exp_per_s']:,.0f} | "
+            f"{nat['time_speedup_vs_nx']:.1f}x | {r['native_vs_python_time']:.1f}x |"
         )
+    print("\n(speed-ups are ratios of total time over the same rows)")
     pairs = 1 if args.quick else 3
     cases: list[tuple[str, int, int | None]] = [
         ("arena", pairs, None),
@@ -192,31 +244,45 @@ def main(argv: list[str]) -> None:
         ("random512-10-0", 1, 300),
         ("maze512-1-0", 1, 300),
     ]
-    explore_res = bench_explore(cases, horizon=10)
+    repeats = {"native": 1 if args.quick else 5, "python": 1}
+    explore_res = bench_explore(cases, horizon=10, repeats=repeats)
     print("\n### Unknown terrain, horizon 10: totals per map (A* = from scratch at each replan)\n")
-    print("| map | pairs | steps | replans | A* exp | A* ms | LPA* exp | LPA* ms | D* Lite exp "
-          "| D* Lite ms | D* Lite / A* exp | D* Lite / A* time |")  # fmt: skip
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+    print("| map | backend | pairs | steps | searches | A* exp | A* exp/search | A* ms "
+          "| LPA* exp | LPA* ms | D* Lite exp | D* Lite exp/search | D* Lite ms "
+          "| D* Lite / A* exp | D* Lite / A* time |")  # fmt: skip
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for r in explore_res:
         a, lp, d = r["astar"], r["lpastar"], r["dstar-lite"]
         print(
-            f"| {r['map']} | {len(r['rows'])} | {d['steps']} | {d['replans']} | "
-            f"{a['expansions']} | {a['time_ms']:.0f} | {lp['expansions']} | {lp['time_ms']:.0f} | "
-            f"{d['expansions']} | {d['time_ms']:.0f} | {d['expansions_vs_astar']:.1%} | "
-            f"{d['time_vs_astar']:.1%} |"
+            f"| {r['map']} | {r['backend']} | {len(r['rows'])} | {d['steps']} | "
+            f"{d['searches']} | {a['expansions']} | {a['expansions_per_search']:.0f} | "
+            f"{a['time_ms']:.1f} | {lp['expansions']} | {lp['time_ms']:.1f} | "
+            f"{d['expansions']} | {d['expansions_per_search']:.0f} | {d['time_ms']:.1f} | "
+            f"{d['expansions_vs_astar']:.1%} | {d['time_vs_astar']:.1%} |"
         )
-    tot = {alg: sum(r[alg]["expansions"] for r in explore_res) for alg in ("astar", "dstar-lite")}
-    tms = {alg: sum(r[alg]["time_ms"] for r in explore_res) for alg in ("astar", "dstar-lite")}
-    print(
-        f"\nAll maps: D* Lite {tot['dstar-lite'] / tot['astar']:.1%} of A*'s expansions, "
-        f"{tms['dstar-lite'] / tms['astar']:.1%} of its time. Wall time "
-        f"{time.perf_counter() - t_all:.0f} s."
-    )
+    for be in BACKENDS:
+        mine = [r for r in explore_res if r["backend"] == be]
+        tot = {alg: sum(r[alg]["expansions"] for r in mine) for alg in ("astar", "dstar-lite")}
+        tms = {alg: sum(r[alg]["time_ms"] for r in mine) for alg in ("astar", "dstar-lite")}
+        print(
+            f"\nAll maps, {be}: D* Lite {tot['dstar-lite'] / tot['astar']:.1%} of A*'s "
+            f"expansions, {tms['dstar-lite'] / tms['astar']:.1%} of its time "
+            f"(timing: best of {repeats[be]} per traverse)."
+        )
+    try:
+        load = " ".join(Path("/proc/loadavg").read_text().split()[:3])
+    except OSError:
+        load = "unknown"
+    print(f"\nWall time {time.perf_counter() - t_all:.0f} s; load average {load}.")
     OUT.parent.mkdir(parents=True, exist_ok=True)
     OUT.write_text(
         json.dumps(
             {
-                "machine": {"python": platform.python_version(), "cpu": platform.processor()},
+                "machine": {
+                    "python": platform.python_version(),
+                    "cpu": platform.processor(),
+                    "load_average_at_end": load,
+                },
                 "astar_vs_networkx": astar_res,
                 "explore": explore_res,
             },
