@@ -136,8 +136,8 @@ def load_library(path: Path | None = None) -> ctypes.CDLL:
     """The loaded kernel library (default :data:`LIBRARY_PATH`).
 
     Raises:
-        GridError: the library is missing, does not load, or has another ABI version (the
-            message says how to build it).
+        GridError: the library is missing, older than ``gridsearch.c`` beside it, does not
+            load, or has another ABI version (the message says how to build it).
     """
     p = LIBRARY_PATH if path is None else Path(path)
     hit = _cache.get(p)
@@ -146,10 +146,17 @@ def load_library(path: Path | None = None) -> ctypes.CDLL:
     if hit is not None:
         raise hit
     err: GridError | None = None
+    src = p.with_name("gridsearch.c")
     if not p.is_file():
         err = GridError(
             f"native grid search library not found at {p}; build it with "
             "`bash scripts/setup.sh` (needs a C compiler) or use backend='python'"
+        )
+    elif src.is_file() and src.stat().st_mtime > p.stat().st_mtime:
+        # A library older than its source would run old code behind a matching ABI number.
+        err = GridError(
+            f"native grid search library {p} is older than {src.name}; rebuild it with "
+            "`bash scripts/setup.sh` or use backend='python'"
         )
     else:
         try:

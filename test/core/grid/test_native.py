@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 from pathlib import Path
 
 import numpy as np
@@ -178,6 +179,23 @@ def test_broken_library(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None
     with pytest.raises(GridError, match="does not load"):
         resolve_backend("native")
     assert resolve_backend("auto") == "python"
+
+
+def test_stale_library(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+    """A library older than the C source beside it is refused (it would run old code)."""
+    lib = tmp_path / "libgridsearch.so"
+    lib.write_bytes(native_mod.LIBRARY_PATH.read_bytes())
+    src = tmp_path / "gridsearch.c"
+    src.write_text("/* edited */\n")
+    t = lib.stat().st_mtime
+    os.utime(src, (t + 10, t + 10))
+    monkeypatch.setattr(native_mod, "LIBRARY_PATH", lib)
+    with pytest.raises(GridError, match=r"older than gridsearch\.c"):
+        resolve_backend("native")
+    assert resolve_backend("auto") == "python"
+    os.utime(src, (t - 10, t - 10))
+    native_mod._cache.clear()  # forget the verdict on the stale copy
+    assert resolve_backend("native") == "native"
 
 
 def test_cli_backend_option(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
