@@ -252,10 +252,24 @@ class _View:
             (x, y) for y in range(-1, graph.size // graph.stride - 1) for x in xs
         ]
 
+    def __deepcopy__(self, memo: dict[int, Any]) -> None:
+        # ctypes pointers cannot be copied meaningfully: a copied graph builds its own view.
+        return None
+
+    def __reduce__(self) -> tuple[Any, tuple[()]]:
+        return (_no_view, ())
+
+
+def _no_view() -> None:
+    """What a pickled view unpickles to (the graph rebuilds it on its next native search)."""
+    return None
+
 
 def _view(graph: GridGraph) -> _View:
     v = graph.native_view
-    if not isinstance(v, _View):
+    # A copied graph carries the view of its original (pointers into the original's arrays):
+    # the identity test sends it to a view of its own.
+    if not isinstance(v, _View) or v.mask is not graph.mask_array:
         v = _View(graph)
         graph.native_view = v
     return v
@@ -307,7 +321,8 @@ def native_astar(
 class NativeLPAStar:
     """Lifelong Planning A* with the hot loops in C; the interface of :class:`LPAStar`.
 
-    ``g`` and ``rhs`` are numpy arrays (cost-to-source, cells) instead of lists.
+    ``g`` and ``rhs`` are numpy arrays (cost-to-source, cells) instead of lists. The state
+    lives in C-visible memory, so the object cannot be copied or pickled (``GridError``).
 
     Args:
         graph: the search graph; its cells may change between calls (see :meth:`update_nodes`).
@@ -351,6 +366,9 @@ class NativeLPAStar:
         self._ref = ctypes.byref(self._st)
         self.rhs[src] = 0.0
         self.update_nodes([src])
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        raise GridError(f"a {type(self).__name__} cannot be copied or pickled")
 
     # The search endpoints and counters live in the C struct.
     @property

@@ -7,9 +7,11 @@ expansion counts, for A*, LPA* and D* Lite, from scratch and after incremental r
 
 from __future__ import annotations
 
+import copy
 import json
 import math
 import os
+import pickle
 from pathlib import Path
 
 import numpy as np
@@ -142,6 +144,20 @@ def test_exploration_identical_in_both_backends(algorithm: str) -> None:
     assert nat.status == py.status
     assert nat.path == py.path
     assert (nat.replans, nat.expansions) == (py.replans, py.expansions)
+
+
+def test_copied_graph_gets_its_own_native_view() -> None:
+    g = GridGraph(np.zeros((3, 5), bool))
+    assert shortest_path(g, (0, 1), (4, 1), backend="native").length == 4.0
+    g2 = copy.deepcopy(g)
+    g2.set_cells([(2, 0), (2, 1), (2, 2)], blocked=True)  # a wall in the copy only
+    assert shortest_path(g2, (0, 1), (4, 1), backend="native").path is None
+    assert shortest_path(g, (0, 1), (4, 1), backend="native").length == 4.0
+    with pytest.raises(GridError, match="NativeDStarLite cannot be copied"):
+        copy.deepcopy(incremental_search("dstar-lite", g, (0, 1), (4, 1), "native"))
+    g3 = pickle.loads(pickle.dumps(g))
+    assert g3.native_view is None
+    assert shortest_path(g3, (0, 1), (4, 1), backend="native").length == 4.0
 
 
 def test_auto_prefers_native_when_built() -> None:
