@@ -90,7 +90,8 @@ class GraphConfig:
     unknown-map scenario (global planner in ``unknown`` mode); ``time_scale``: sim time / wall
     time; ``ice_port``: the emulator's port on 127.0.0.1 (``None``: a free one);
     ``params``: extra parameters per node name, overriding the defaults; ``safety_margin``
-    (m): added to the robot radius the planners plan for.
+    (m): added to the robot radius the planners plan for (``None``: 0.02 m on the known map,
+    0 on the unknown one, whose 0.25 m gaps on a 0.05 m grid leave no room for a margin).
     """
 
     world: str | None = None
@@ -98,7 +99,7 @@ class GraphConfig:
     time_scale: float = 1.0
     ice_port: int | None = None
     params: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
-    safety_margin: float = 0.02
+    safety_margin: float | None = None
 
 
 def scenario_graph(cfg: GraphConfig, root: Path | None = None) -> list[NodeSpec]:
@@ -111,8 +112,11 @@ def scenario_graph(cfg: GraphConfig, root: Path | None = None) -> list[NodeSpec]
     unknown_nodes = set(cfg.params) - set(NODE_PACKAGES)
     if unknown_nodes:
         raise GraphError(f"parameters for unknown node(s): {', '.join(sorted(unknown_nodes))}")
-    if not (math.isfinite(cfg.safety_margin) and cfg.safety_margin >= 0.0):
-        raise GraphError(f"safety margin must be >= 0 m, got {cfg.safety_margin}")
+    margin = cfg.safety_margin
+    if margin is None:
+        margin = 0.0 if cfg.unknown else 0.02
+    if not (math.isfinite(margin) and margin >= 0.0):
+        raise GraphError(f"safety margin must be >= 0 m, got {margin}")
     world_arg, world = resolve_world(cfg.world, cfg.unknown)
     port = cfg.ice_port if cfg.ice_port is not None else free_port()
     sim = cfg.time_scale != 1.0
@@ -139,10 +143,10 @@ def scenario_graph(cfg: GraphConfig, root: Path | None = None) -> list[NodeSpec]
         "global_planner": {
             "mode": "unknown" if cfg.unknown else "known",
             "field_size": [float(world.width), float(world.height)],
-            "robot_radius": float(r.radius + cfg.safety_margin),
+            "robot_radius": float(r.radius + margin),
         },
         "rhc_planner": {
-            "robot_radius": float(r.radius + cfg.safety_margin),
+            "robot_radius": float(r.radius + margin),
             "wheel_separation": float(r.wheel_separation),
             "max_wheel_speed": float(r.max_wheel_speed),
             "min_wheel_speed": float(r.min_wheel_speed),

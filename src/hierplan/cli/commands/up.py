@@ -37,9 +37,9 @@ def add_graph_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--safety-margin",
         type=float,
-        default=0.02,
+        default=None,
         metavar="M",
-        help="plan for the robot radius + M metres (default 0.02)",
+        help="plan for the robot radius + M metres (default 0.02 known map, 0 unknown)",
     )
     p.add_argument(
         "-p",
