@@ -402,15 +402,26 @@ class RecedingHorizonPlanner:
                 # which the last plan shows to be reachable (recursive feasibility).
                 keep = assign[:n_old] + [assign[n_old - 1]] * (len(assign) - n_old)
                 plans.append((start, guess, cont is not None, keep))
-        # Cold: a fresh rollout, sets assigned from it, no continuity.
-        plans.append(
-            (
-                InitialState(x, y, th),
-                fresh,
-                False,
-                assign_sets(fresh, supports, self.sets, self.progress),
+        # Cold: a fresh rollout, sets assigned from it, no continuity; in an overlap of several
+        # sets (e.g. at a corner where thin sets meet) also starting from each other set that
+        # holds the robot.
+        starts = [
+            self.progress,
+            *[
+                k
+                for k in range(len(self.sets) - 1, -1, -1)
+                if k != self.progress and self.sets[k].contains(p, 0.001)
+            ][:2],
+        ]
+        for first in starts:
+            plans.append(
+                (
+                    InitialState(x, y, th),
+                    fresh,
+                    False,
+                    assign_sets(fresh, supports, self.sets, first),
+                )
             )
-        )
         wp = self.waypoints[self.waypoint_index]
         res: OCPResult | None = None
         total_ms = total_cpu = 0.0
