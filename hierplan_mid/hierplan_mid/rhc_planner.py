@@ -33,7 +33,7 @@ from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.node import Node
 
 from hierplan.errors import HierplanError
-from hierplan.ros.convert import msg_to_polygon, pose_to_xytheta
+from hierplan.ros.convert import msg_to_polygon, pose_to_xytheta, stamp_to_seconds
 from hierplan.ros.node import StatusPublisher, run_node
 from hierplan.ros.qos import COMMAND, LATCHED, POSE, TRAJECTORY
 from hierplan.trajectory import PlannerState, RecedingHorizonPlanner, RHCConfig
@@ -83,6 +83,7 @@ class RhcPlannerNode(Node):
         self._lock = threading.Lock()
         self._pose: tuple[float, float, float] | None = None
         self._pose_time: float | None = None
+        self._pose_stamp = 0.0
         self._plan_id: int | None = None
         self._plan: tuple[list[Any], list[tuple[float, float]]] | None = None
         self._new_plan = False
@@ -162,9 +163,11 @@ class RhcPlannerNode(Node):
         if not all(math.isfinite(v) for v in xyt):
             self.status.set(PlannerStatus.INVALID_INPUT, "robot_pose has a NaN or infinite entry")
             return
+        stamp = stamp_to_seconds(msg.header.stamp)
         with self._lock:
             self._pose = xyt
             self._pose_time = self._now()
+            self._pose_stamp = stamp
 
     def _on_sets(self, msg: FeasibleSetArray) -> None:
         if msg.status != FeasibleSetArray.STATUS_OK or not msg.sets:
@@ -200,6 +203,7 @@ class RhcPlannerNode(Node):
         now = self._now()
         with self._lock:
             pose, pose_time, plan = self._pose, self._pose_time, self._plan
+            stamp = self._pose_stamp
             new_plan, self._new_plan = self._new_plan, False
             rebuild, self._rebuild = self._rebuild, False
         if rebuild or self._planner is None:
@@ -232,8 +236,12 @@ class RhcPlannerNode(Node):
             self._halt(PlannerStatus.STALE_INPUT, f"robot_pose is {age:.2f} s old")
             return
         self._halted_reason = None
+        # The plan starts at the pose's own stamp when it is plausible (not in the future, not
+        # older than pose_timeout): commands are evaluated at "now", so the camera and transport
+        # latency between the measurement and this solve is accounted for.
+        t_plan = stamp if 0.0 <= now - stamp <= self._p("pose_timeout") else now
         try:
-            rep = planner.step(now, pose)
+            rep = planner.step(t_plan, pose)
         except HierplanError as exc:
             self._halt(PlannerStatus.INVALID_INPUT, str(exc))
             return
