@@ -251,8 +251,11 @@ class Replayer:
         self.publishers: dict[str, Any] = {}
         for t in self.topics:
             q = t.qos[0] if t.qos else TopicQos()
+            # A latched topic keeps its recorded depth (a late joiner gets the latest plan, not
+            # a backlog); a volatile one gets a little queue so a burst is not dropped locally.
+            depth = q.depth if q.durability == "transient_local" else max(q.depth, 5)
             self.publishers[t.topic] = node.create_publisher(
-                message_class(t.msgtype), t.topic, qos_from_topic_qos(q, depth=max(q.depth, 5))
+                message_class(t.msgtype), t.topic, qos_from_topic_qos(q, depth=depth)
             )
         self.published = 0
 
