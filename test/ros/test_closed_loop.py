@@ -29,7 +29,8 @@ pytestmark = [pytest.mark.ros, pytest.mark.slow]
 #: stops such a run after --stall seconds; the checks below still run and report. Remove this
 #: marker once the closed loop reaches the goal reliably.
 KNOWN_PROBLEM = pytest.mark.xfail(
-    reason="rhc_planner stalls in a controlled stop after certificate failures", strict=False
+    reason="rhc_planner stalls in a controlled stop or leaves its corridor (collision)",
+    strict=False,
 )
 
 #: Time scale for CI speed (the graph keeps the wall-clock rates of camera/physics/commands).
