@@ -30,10 +30,12 @@ from hierplan.planning.errors import (
 from hierplan.planning.feasible import (
     feasible_sets_along_path,
     feasible_sets_for_channel,
+    feasible_sets_inflated,
     path_channel,
 )
 from hierplan.planning.known import (
     METHODS,
+    SET_METHODS,
     STATUS_INVALID_WORLD,
     STATUS_OK,
     STATUS_UNREACHABLE,
@@ -61,6 +63,7 @@ from hierplan.planning.triangulation import Triangulation, triangulate
 __all__ = [
     "DEFAULT_TOLERANCE",
     "METHODS",
+    "SET_METHODS",
     "STATUS_INVALID_WORLD",
     "STATUS_OK",
     "STATUS_UNREACHABLE",
@@ -82,6 +85,7 @@ __all__ = [
     "circumscribed_polygon",
     "feasible_sets_along_path",
     "feasible_sets_for_channel",
+    "feasible_sets_inflated",
     "funnel",
     "grow_obstacles",
     "make_planner",

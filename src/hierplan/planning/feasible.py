@@ -28,7 +28,12 @@ from hierplan.geometry import ConvexPolygon
 from hierplan.planning.errors import PathOutsideFreeSpaceError, PlanningError
 from hierplan.planning.triangulation import Triangulation, triangulate
 
-__all__ = ["feasible_sets_along_path", "feasible_sets_for_channel", "path_channel"]
+__all__ = [
+    "feasible_sets_along_path",
+    "feasible_sets_for_channel",
+    "feasible_sets_inflated",
+    "path_channel",
+]
 
 Point = tuple[float, float]
 FloatArray = NDArray[np.float64]
@@ -389,3 +394,239 @@ def feasible_sets_along_path(
     if math.isfinite(stray) and poly.shape[0] < 2:
         return feasible_sets_for_channel(tri, [tri.locate(s, tol=tolerance)], grow=grow)
     return feasible_sets_for_channel(tri, path_channel(tri, poly), grow=grow)
+
+
+# -- Inflated sets: one large convex region per path segment ---------------------------------
+#
+# Algorithm A's sets are unions of mesh triangles. Between two grown obstacles (polygons with
+# many short edges) the constrained Delaunay mesh zig-zags across the passage, so the sets come
+# out as long thin strips *across* the path: a path segment then crosses several slivers a few
+# centimetres thick whose pairwise overlaps are single thin triangles, and a B-spline piece of a
+# robot that cannot reverse rarely fits. Here each path segment instead gets the convex region
+# obtained by cutting the shrunk field with one separating line per grown obstacle (the nearest
+# first, as IRIS does for ellipsoids): the region contains the whole segment, is clear of every
+# grown obstacle and is typically as wide as the gap between the obstacles around the segment.
+
+
+def _clip(poly: FloatArray, n: FloatArray, c: float) -> FloatArray:
+    """The convex polygon ``poly`` (k x 2, ccw) cut by the half-plane ``n . x <= c``."""
+    s = poly @ n - c
+    if np.all(s <= 0.0):
+        return poly
+    if np.all(s > 0.0):
+        return np.zeros((0, 2))
+    out: list[FloatArray] = []
+    k = poly.shape[0]
+    for i in range(k):
+        j = (i + 1) % k
+        if s[i] <= 0.0:
+            out.append(poly[i])
+        if (s[i] <= 0.0) != (s[j] <= 0.0):
+            out.append(poly[i] + s[i] / (s[i] - s[j]) * (poly[j] - poly[i]))
+    return np.array(out)
+
+
+def _point_segments(p: FloatArray, s0: FloatArray, s1: FloatArray) -> FloatArray:
+    """Nearest points to ``p`` (... x 2) on the segments ``s0 -> s1`` (broadcast)."""
+    d = s1 - s0
+    dd = np.einsum("...i,...i->...", d, d)
+    t = np.einsum("...i,...i->...", p - s0, d) / np.where(dd > 0.0, dd, 1.0)
+    out: FloatArray = s0 + np.clip(t, 0.0, 1.0)[..., None] * d
+    return out
+
+
+def _nearest(a: FloatArray, b: FloatArray, V: FloatArray) -> tuple[FloatArray, FloatArray, float]:
+    """Mutually nearest points (on segment ``a b``, on the boundary of convex ``V``) and their
+    distance (m)."""
+    W = np.roll(V, -1, axis=0)
+    qa, qb = _point_segments(a, V, W), _point_segments(b, V, W)
+    qv = _point_segments(V, a, b)
+    da, db = np.hypot(*(qa - a).T), np.hypot(*(qb - b).T)
+    dv = np.hypot(*(qv - V).T)
+    i, j, k = int(np.argmin(da)), int(np.argmin(db)), int(np.argmin(dv))
+    best = min(da[i], db[j], dv[k])
+    if best == da[i]:
+        return a, qa[i], float(da[i])
+    if best == db[j]:
+        return b, qb[j], float(db[j])
+    return qv[k], V[k], float(dv[k])
+
+
+def _touching_line(
+    a: FloatArray, b: FloatArray, V: FloatArray, q: FloatArray, tol: float
+) -> FloatArray | None:
+    """Unit normal ``n`` of a line through ``q`` (a boundary point of convex ``V`` that the
+    segment ``a b`` touches) with ``V`` on its side ``n . (x - q) >= 0`` and the segment on the
+    other, turned as far from the segment as the obstacle's normal cone at ``q`` allows; None when
+    the segment enters ``V``."""
+    W = np.roll(V, -1, axis=0)
+    E = W - V
+    ln = np.hypot(*E.T)
+    keep = ln > 0.0
+    V, E, ln = V[keep], E[keep], ln[keep]
+    N = np.column_stack([-E[:, 1], E[:, 0]]) / ln[:, None]  # inward for ccw: towards V
+    on = np.hypot(*(_point_segments(q, V, V + E) - q).T) <= tol
+    normals = N[on]
+    if normals.shape[0] == 0:
+        return None
+    d = b - a
+    dn = float(np.hypot(*d))
+    cands = [*normals, normals.sum(axis=0)]
+    if dn > 0.0:
+        perp = np.array([-d[1], d[0]]) / dn
+        cands += [perp, -perp]
+    best: FloatArray | None = None
+    best_val = -math.inf
+    for n in cands:
+        nn = float(np.hypot(*n))
+        if nn == 0.0:
+            continue
+        n = n / nn
+        # In the normal cone: V lies on the far side of the line through q.
+        if np.min((V - q) @ n) < -tol:
+            continue
+        s = max(float((a - q) @ n), float((b - q) @ n))
+        if s > tol:
+            continue
+        # The line turned as far away from the segment as the cone allows: the segment then
+        # runs into the region's interior instead of along its edge (two lines parallel to
+        # the segment, at its two ends, would leave a region of zero width).
+        val = -float((a - q) @ n) - float((b - q) @ n)
+        if val > best_val:
+            best, best_val = n, val
+    return best
+
+
+def _segment_region(
+    a: FloatArray,
+    b: FloatArray,
+    box: FloatArray,
+    grown: Sequence[FloatArray],
+    lo: FloatArray,
+    hi: FloatArray,
+    tol: float,
+) -> FloatArray:
+    """The convex region around segment ``a b``: ``box`` cut by a separating line per grown
+    obstacle (``lo``/``hi``: their bounding boxes), nearest obstacle first.
+
+    Raises:
+        PlanningError: the segment enters a grown obstacle.
+    """
+    smin, smax = np.minimum(a, b), np.maximum(a, b)
+    gap = np.maximum(0.0, np.maximum(lo - smax, smin - hi))
+    bound = np.hypot(gap[:, 0], gap[:, 1])  # a lower bound on each obstacle's distance
+    region = box
+    # The region's farthest point from the segment is one of its vertices (distance to a
+    # convex set is convex): obstacles beyond that cannot reach into the region.
+    far = float(np.max(np.hypot(*(_point_segments(region, a, b) - region).T)))
+    for i in np.argsort(bound, kind="stable"):
+        if bound[i] > far:
+            break
+        V = grown[i]
+        if V.shape[0] < 3 or _disjoint(region, V):
+            # Only obstacles reaching into the region cut it (IRIS's rule): a line for an
+            # obstacle already outside would only throw free space away.
+            continue
+        # A path may run along an obstacle's edge (to round-off) but not into it.
+        if not _disjoint(np.array([a, b]), V, tol):
+            raise PlanningError(
+                f"the path segment ({a[0]:.3f}, {a[1]:.3f}) -> ({b[0]:.3f}, {b[1]:.3f}) "
+                f"enters grown obstacle {i}"
+            )
+        ps, po, dist = _nearest(a, b, V)
+        if dist > tol:
+            n = (po - ps) / dist
+        else:
+            nt = _touching_line(a, b, V, po, tol)
+            if nt is None:
+                raise PlanningError(
+                    f"the path segment ({a[0]:.3f}, {a[1]:.3f}) -> ({b[0]:.3f}, {b[1]:.3f}) "
+                    f"enters grown obstacle {i}"
+                )
+            n = nt
+        c = float(n @ po)
+        if np.min(V @ n) < c - tol:
+            raise PlanningError(f"no separating line between a path segment and obstacle {i}")
+        region = _clip(region, n, c)
+        far = float(np.max(np.hypot(*(_point_segments(region, a, b) - region).T)))
+    return region
+
+
+def _disjoint(p: FloatArray, q: FloatArray, tol: float = 0.0) -> bool:
+    """Whether the convex polygons (or segments) ``p`` and ``q`` have disjoint interiors: a
+    separating axis among their edge normals, with an overlap of up to ``tol`` m allowed."""
+    e = np.vstack([np.roll(p, -1, axis=0) - p, np.roll(q, -1, axis=0) - q])
+    ln = np.hypot(e[:, 0], e[:, 1])
+    e = e[ln > 0.0] / ln[ln > 0.0, None]
+    n = np.column_stack([e[:, 1], -e[:, 0]])
+    pp, qq = p @ n.T, q @ n.T
+    sep = (pp.max(axis=0) <= qq.min(axis=0) + tol) | (qq.max(axis=0) <= pp.min(axis=0) + tol)
+    return bool(np.any(sep))
+
+
+def _overlap_area(p: FloatArray, q: FloatArray) -> float:
+    """Area (m^2) of the intersection of two convex ccw polygons."""
+    out = p
+    k = q.shape[0]
+    for i in range(k):
+        e = q[(i + 1) % k] - q[i]
+        ln = float(np.hypot(*e))
+        if ln == 0.0:
+            continue
+        n = np.array([e[1], -e[0]]) / ln
+        out = _clip(out, n, float(n @ q[i]))
+        if out.shape[0] < 3:
+            return 0.0
+    pts = [(float(x), float(y)) for x, y in out]
+    return abs(_area(pts))
+
+
+def feasible_sets_inflated(
+    waypoints: ArrayLike,
+    shrunk_field: tuple[float, float, float, float],
+    grown: Sequence[ArrayLike],
+    min_overlap: float = 1e-6,
+    tol: float = 1e-9,
+) -> list[ConvexPolygon]:
+    """One large convex feasible set per segment of the ``waypoints`` polyline (start to goal).
+
+    Each set is the rectangle ``shrunk_field`` = (xmin, ymin, xmax, ymax) cut by, for every
+    grown obstacle (convex vertex arrays, m) that reaches into it, the line through the
+    obstacle's point nearest to the segment perpendicular to the nearest-point direction (a
+    supporting line of the obstacle; where the segment touches the obstacle at a corner, the
+    supporting line at that corner most parallel to the segment). So every set is convex,
+    contains its whole segment, lies in the shrunk field and meets no grown obstacle's interior.
+    Consecutive sets share the waypoint between their segments; their overlap must have at
+    least ``min_overlap`` m^2 or the construction is refused.
+
+    Raises:
+        PlanningError: fewer than 2 waypoints, a segment entering a grown obstacle, a
+            degenerate set, or two consecutive sets overlapping by less than ``min_overlap``.
+    """
+    wp = np.asarray(waypoints, dtype=np.float64).reshape(-1, 2)
+    if wp.shape[0] >= 2:
+        d = np.hypot(*np.diff(wp, axis=0).T)
+        wp = wp[np.concatenate([[True], d > 0.0])]
+    if wp.shape[0] < 2:
+        raise PlanningError("inflated feasible sets need a path of at least 2 distinct points")
+    x0, y0, x1, y1 = shrunk_field
+    box = np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]], dtype=np.float64)
+    # The grown obstacles come ccw and convex (repeated vertices are harmless below).
+    polys = [np.asarray(g, dtype=np.float64).reshape(-1, 2) for g in grown]
+    polys = [p if p.shape[0] >= 3 else np.full((1, 2), math.inf) for p in polys]
+    lo = np.array([p.min(axis=0) for p in polys]).reshape(-1, 2)
+    hi = np.array([p.max(axis=0) for p in polys]).reshape(-1, 2)
+    hulls: list[list[Point]] = []
+    for i in range(wp.shape[0] - 1):
+        r = _segment_region(wp[i], wp[i + 1], box, polys, lo, hi, tol)
+        h = _hull([(float(x), float(y)) for x, y in r])
+        if len(h) < 3 or abs(_area(h)) <= 0.0:
+            raise PlanningError(f"the inflated set of path segment {i} degenerated")
+        hulls.append(h)
+    arrs = [np.array(h) for h in hulls]
+    for i in range(len(arrs) - 1):
+        if _overlap_area(arrs[i], arrs[i + 1]) < min_overlap:
+            raise PlanningError(
+                f"inflated sets {i} and {i + 1} overlap by less than {min_overlap} m^2"
+            )
+    return _to_polygons(hulls)

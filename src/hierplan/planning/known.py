@@ -25,13 +25,14 @@ from numpy.typing import NDArray
 from hierplan.geometry import ConvexPolygon
 from hierplan.planning.cspace import DEFAULT_TOLERANCE, CSpace, build_cspace
 from hierplan.planning.errors import PlanningError
-from hierplan.planning.feasible import feasible_sets_for_channel
+from hierplan.planning.feasible import feasible_sets_for_channel, feasible_sets_inflated
 from hierplan.planning.search import SearchResult, search_centroid, search_funnel
 from hierplan.planning.triangulation import Triangulation, triangulate
 from hierplan.world import World
 
 __all__ = [
     "METHODS",
+    "SET_METHODS",
     "STATUS_INVALID_WORLD",
     "STATUS_OK",
     "STATUS_UNREACHABLE",
@@ -45,6 +46,8 @@ STATUS_INVALID_WORLD = "invalid_world"
 
 #: Channel search methods: the paper's centroid A*, and triangulation A* plus the funnel.
 METHODS = ("funnel", "centroid")
+#: Feasible-set constructions of :func:`plan_known` (``sets``).
+SET_METHODS = ("inflate", "triangles")
 
 _STAGES = ("cspace", "triangulation", "search", "feasible_sets", "total")
 
@@ -186,6 +189,7 @@ def plan_known(
     grow_sets: bool = True,
     certify: bool | None = None,
     cache: bool = True,
+    sets: str = "inflate",
 ) -> GlobalPlan:
     """Plan from ``world.start`` to ``world.goal`` among ``world.obstacles``.
 
@@ -198,6 +202,10 @@ def plan_known(
         cache: reuse the C-space and triangulation of a recent call with the same field, robot
             radius, tolerance and obstacles (a replan for a new start or goal then costs only
             the search and the feasible sets; the cspace and triangulation times read ~0).
+        sets: ``"inflate"`` (default): one large convex set per path segment
+            (:func:`feasible_sets_inflated`), falling back to Algorithm A's triangle sets when
+            that construction is refused; ``"triangles"``: Algorithm A's sets
+            (:func:`feasible_sets_for_channel`, grown when ``grow_sets``).
 
     Returns:
         A :class:`GlobalPlan`; ``status`` is ``"invalid_world"`` when the start or goal is in
@@ -205,10 +213,15 @@ def plan_known(
         cannot be built, ``"unreachable"`` when no path exists.
 
     Raises:
-        PlanningError: ``method`` is not one of :data:`METHODS`.
+        PlanningError: ``method`` is not one of :data:`METHODS`, or ``sets`` is not one of
+            :data:`SET_METHODS`.
     """
     if method not in METHODS:
         raise PlanningError(f"unknown planning method {method!r} (have: {', '.join(METHODS)})")
+    if sets not in SET_METHODS:
+        raise PlanningError(
+            f"unknown feasible-set method {sets!r} (have: {', '.join(SET_METHODS)})"
+        )
     timing = dict.fromkeys(_STAGES, 0.0)
     t0 = time.perf_counter()
 
@@ -276,16 +289,26 @@ def plan_known(
             cspace=cs,
             triangulation=tri,
         )
-    try:
-        sets = feasible_sets_for_channel(tri, res.channel, grow=grow_sets)
-    except PlanningError as exc:
-        return done(STATUS_INVALID_WORLD, f"feasible sets failed: {exc}", cspace=cs)
+    found: list[ConvexPolygon] | None = None
+    if sets == "inflate":
+        bounds = shapely.bounds(cs.shrunk_field)
+        try:
+            found = feasible_sets_inflated(
+                res.waypoints, (bounds[0], bounds[1], bounds[2], bounds[3]), cs.grown
+            )
+        except PlanningError:
+            found = None  # refused (e.g. a degenerate overlap): Algorithm A below
+    if found is None:
+        try:
+            found = feasible_sets_for_channel(tri, res.channel, grow=grow_sets)
+        except PlanningError as exc:
+            return done(STATUS_INVALID_WORLD, f"feasible sets failed: {exc}", cspace=cs)
     timing["feasible_sets"] = 1e3 * (time.perf_counter() - t3)
     return done(
         STATUS_OK,
         "",
         waypoints=res.waypoints,
-        feasible_sets=sets,
+        feasible_sets=found,
         path_length=res.length,
         channel=res.channel,
         cspace=cs,

@@ -9,17 +9,19 @@ import pytest
 import shapely
 from hypothesis import given, settings
 
-from hierplan.geometry import is_convex
+from hierplan.geometry import ConvexPolygon, is_convex
 from hierplan.planning import (
     PathOutsideFreeSpaceError,
+    PlanningError,
     build_cspace,
     feasible_sets_along_path,
     feasible_sets_for_channel,
+    feasible_sets_inflated,
     path_channel,
     plan_known,
     triangulate,
 )
-from hierplan.world import World, load_world
+from hierplan.world import Robot, World, load_world
 from test.core.planning.conftest import worlds
 
 PAPER = load_world("paper_known")
@@ -112,3 +114,87 @@ def test_sets_along_funnel_paths_of_random_worlds(world: World) -> None:
     _check_sets(free, sets, line)
     assert sets[0].contains(world.start[:2], tol=1e-9)
     assert sets[-1].contains(world.goal, tol=1e-9)
+
+
+# -- inflated sets (plan_known's default) ------------------------------------------------------
+
+
+def _inflated(world: World, waypoints: np.ndarray) -> list:  # type: ignore[type-arg]
+    cs = build_cspace(world.field_size, world.obstacles, world.robot.radius)
+    x0, y0, x1, y1 = shapely.bounds(cs.shrunk_field)
+    return feasible_sets_inflated(waypoints, (x0, y0, x1, y1), cs.grown)
+
+
+def test_inflated_sets_span_a_passage_between_two_obstacles() -> None:
+    # Two squares 0.4 m apart (0.22 m for the robot centre): Algorithm A's sets there are strips
+    # across the gap between the grown 10-gons; the inflated set of the straight path through
+    # the gap fills the gap.
+    world = World(
+        field_size=(2.0, 2.0),
+        robot=Robot(radius=0.09),
+        start=(1.0, 0.2, 0.0),
+        goal=(1.0, 1.8),
+        obstacles=(
+            ConvexPolygon.from_vertices([[0.3, 0.8], [0.8, 0.8], [0.8, 1.2], [0.3, 1.2]]),
+            ConvexPolygon.from_vertices([[1.2, 0.8], [1.7, 0.8], [1.7, 1.2], [1.2, 1.2]]),
+        ),
+    )
+    plan = plan_known(world)
+    assert plan.ok, plan.message
+    assert len(plan.feasible_sets) == 1  # one straight segment: one set
+    (s,) = plan.feasible_sets
+    assert s.contains((1.0, 0.2))
+    assert s.contains((1.0, 1.8))
+    # Across the gap it reaches both grown obstacles (0.8 + 0.09 .. 1.2 - 0.09, to 1 mm).
+    assert s.contains((0.891, 1.0), tol=1e-9)
+    assert s.contains((1.109, 1.0), tol=1e-9)
+    tri = plan_known(world, sets="triangles").feasible_sets
+    assert min(t.area for t in tri) < s.area
+
+
+def test_inflated_sets_of_the_paper_map_are_few_fat_and_valid() -> None:
+    plan = plan_known(PAPER)
+    assert plan.cspace is not None
+    sets = plan.feasible_sets
+    assert len(sets) == len(plan.waypoints) - 1
+    _check_sets(plan.cspace.free, sets, shapely.LineString(plan.waypoints))
+    tri = plan_known(PAPER, sets="triangles").feasible_sets
+    assert len(sets) < len(tri)
+    assert min(s.area for s in sets) > min(t.area for t in tri)
+
+
+def test_inflated_sets_refuse_a_segment_through_an_obstacle() -> None:
+    with pytest.raises(PlanningError, match="enters grown obstacle"):
+        _inflated(PAPER, np.array([PAPER.start[:2], [1.9, 1.45], PAPER.goal]))
+
+
+def test_inflated_sets_refuse_a_single_point() -> None:
+    with pytest.raises(PlanningError, match="at least 2 distinct points"):
+        _inflated(PAPER, np.array([[0.5, 0.5], [0.5, 0.5]]))
+
+
+@settings(max_examples=30)
+@given(world=worlds(max_obstacles=6))
+def test_inflated_sets_of_random_funnel_paths(world: World) -> None:
+    plan = plan_known(world, sets="triangles")
+    if not plan.ok:
+        return
+    assert plan.cspace is not None
+    wp = plan.waypoints
+    wp = wp[np.concatenate([[True], np.hypot(*np.diff(wp, axis=0).T) > 0.0])]
+    if len(wp) < 2:
+        return
+    refused = ""
+    try:
+        sets = _inflated(world, wp)
+    except PlanningError as exc:
+        refused = str(exc)
+    if refused:
+        # Refusals are allowed (plan_known then falls back), but only for a thin overlap.
+        assert "overlap by less than" in refused
+        return
+    assert len(sets) == len(wp) - 1
+    _check_sets(plan.cspace.free, sets, shapely.LineString(wp))
+    for s, a, b in zip(sets, wp[:-1], wp[1:], strict=True):
+        assert s.contains(a, tol=1e-8)
+        assert s.contains(b, tol=1e-8)

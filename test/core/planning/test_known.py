@@ -97,6 +97,8 @@ def test_plans_over_random_worlds_keep_every_guarantee(world: World) -> None:
         return
     assert_valid_plan(world, funnel)
     assert_valid_plan(world, centroid)
+    # Algorithm A's triangle sets (the fallback of the default inflated sets) keep them too.
+    assert_valid_plan(world, plan_known(world, "funnel", sets="triangles"))
     assert funnel.path_length <= centroid.path_length + 1e-9
     # The weighted search large maps use keeps every guarantee except optimality.
     weighted = plan_known(world, "funnel", certify=False)
@@ -190,6 +192,11 @@ def test_start_equal_to_goal_plans_a_point() -> None:
     assert plan.path_length == 0.0
     assert len(plan.feasible_sets) >= 1
     assert plan.feasible_sets[0].contains((1.0, 1.0))
+
+
+def test_unknown_set_method_raises() -> None:
+    with pytest.raises(PlanningError, match="unknown feasible-set method 'hull'"):
+        plan_known(PAPER, sets="hull")
 
 
 def test_unknown_method_raises() -> None:

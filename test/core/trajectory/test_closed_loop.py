@@ -32,15 +32,9 @@ def test_paper_known_world() -> None:
     _check(load_world("paper_known"))
 
 
-@pytest.mark.xfail(
-    reason=(
-        "known limitation (issue 5 report): where the global planner's feasible sets are thin "
-        "slivers around an obstacle corner, the first piece cannot stay inside any one set with "
-        "the robot's minimum turning radius L/2, every solve fails and the robot makes a "
-        "controlled stop; bench_trajectory reports the success rate"
-    ),
-    strict=False,
-)
-@pytest.mark.parametrize("seed", [101])
+# Random 6-obstacle worlds at the paper's density. With Algorithm A's triangle sets none of these
+# reached the goal (the sets in the passages between grown obstacles were thin strips across
+# the path); with the inflated per-segment sets every one does.
+@pytest.mark.parametrize("seed", [100, 101, 102])
 def test_random_world(seed: int) -> None:
     _check(random_world(6, seed))
