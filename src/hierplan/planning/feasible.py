@@ -505,9 +505,11 @@ def _segment_region(
     lo: FloatArray,
     hi: FloatArray,
     tol: float,
+    normals: dict[int, FloatArray],
 ) -> FloatArray:
     """The convex region around segment ``a b``: ``box`` cut by a separating line per grown
-    obstacle (``lo``/``hi``: their bounding boxes), nearest obstacle first.
+    obstacle (``lo``/``hi``: their bounding boxes; ``normals``: a cache of their edge normals),
+    nearest obstacle first.
 
     Raises:
         PlanningError: the segment enters a grown obstacle.
@@ -516,52 +518,96 @@ def _segment_region(
     gap = np.maximum(0.0, np.maximum(lo - smax, smin - hi))
     bound = np.hypot(gap[:, 0], gap[:, 1])  # a lower bound on each obstacle's distance
     region = box
-    # The region's farthest point from the segment is one of its vertices (distance to a
-    # convex set is convex): obstacles beyond that cannot reach into the region.
-    far = float(np.max(np.hypot(*(_point_segments(region, a, b) - region).T)))
-    for i in np.argsort(bound, kind="stable"):
-        if bound[i] > far:
+    order = np.argsort(bound, kind="stable")
+    pos = 0
+    while pos < order.size:
+        # The region only shrinks, so an obstacle found outside it stays outside. Candidates:
+        # within the region's farthest point from the segment (one of its vertices, as the
+        # distance to a convex set is convex) and overlapping the region's bounding box.
+        far = float(np.max(np.hypot(*(_point_segments(region, a, b) - region).T)))
+        rlo, rhi = region.min(axis=0), region.max(axis=0)
+        rest = order[pos:]
+        near = (
+            (bound[rest] <= far) & np.all(lo[rest] < rhi, axis=1) & np.all(hi[rest] > rlo, axis=1)
+        )
+        cut = False
+        rn = _normals(region)
+        for h in np.flatnonzero(near):
+            i = int(rest[h])
+            V = grown[i]
+            if V.shape[0] < 3:
+                continue
+            nv = normals.get(i)
+            if nv is None:
+                nv = normals[i] = _normals(V)
+            if _disjoint(region, V, 0.0, rn, nv):
+                # Only obstacles reaching into the region cut it (IRIS's rule): a line for an
+                # obstacle already outside would only throw free space away.
+                continue
+            n, c = _separating_line(a, b, V, i, tol)
+            region = _clip(region, n, c)
+            pos += int(h) + 1
+            cut = True
             break
-        V = grown[i]
-        if V.shape[0] < 3 or _disjoint(region, V):
-            # Only obstacles reaching into the region cut it (IRIS's rule): a line for an
-            # obstacle already outside would only throw free space away.
-            continue
-        # A path may run along an obstacle's edge (to round-off) but not into it.
-        if not _disjoint(np.array([a, b]), V, tol):
+        if not cut:
+            break
+    return region
+
+
+def _separating_line(
+    a: FloatArray, b: FloatArray, V: FloatArray, i: int, tol: float
+) -> tuple[FloatArray, float]:
+    """The half-plane ``n . x <= c`` holding segment ``a b`` whose line supports the convex
+    grown obstacle ``V`` (number ``i``, for the message) at its point nearest to the segment.
+
+    Raises:
+        PlanningError: the segment enters the obstacle.
+    """
+    # A path may run along an obstacle's edge (to round-off) but not into it.
+    if not _disjoint(np.array([a, b]), V, tol):
+        raise PlanningError(
+            f"the path segment ({a[0]:.3f}, {a[1]:.3f}) -> ({b[0]:.3f}, {b[1]:.3f}) "
+            f"enters grown obstacle {i}"
+        )
+    ps, po, dist = _nearest(a, b, V)
+    if dist > tol:
+        n = (po - ps) / dist
+    else:
+        nt = _touching_line(a, b, V, po, tol)
+        if nt is None:
             raise PlanningError(
                 f"the path segment ({a[0]:.3f}, {a[1]:.3f}) -> ({b[0]:.3f}, {b[1]:.3f}) "
                 f"enters grown obstacle {i}"
             )
-        ps, po, dist = _nearest(a, b, V)
-        if dist > tol:
-            n = (po - ps) / dist
-        else:
-            nt = _touching_line(a, b, V, po, tol)
-            if nt is None:
-                raise PlanningError(
-                    f"the path segment ({a[0]:.3f}, {a[1]:.3f}) -> ({b[0]:.3f}, {b[1]:.3f}) "
-                    f"enters grown obstacle {i}"
-                )
-            n = nt
-        c = float(n @ po)
-        if np.min(V @ n) < c - tol:
-            raise PlanningError(f"no separating line between a path segment and obstacle {i}")
-        region = _clip(region, n, c)
-        far = float(np.max(np.hypot(*(_point_segments(region, a, b) - region).T)))
-    return region
+        n = nt
+    c = float(n @ po)
+    if np.min(V @ n) < c - tol:
+        raise PlanningError(f"no separating line between a path segment and obstacle {i}")
+    return n, c
 
 
-def _disjoint(p: FloatArray, q: FloatArray, tol: float = 0.0) -> bool:
-    """Whether the convex polygons (or segments) ``p`` and ``q`` have disjoint interiors: a
-    separating axis among their edge normals, with an overlap of up to ``tol`` m allowed."""
-    e = np.vstack([np.roll(p, -1, axis=0) - p, np.roll(q, -1, axis=0) - q])
+def _normals(p: FloatArray) -> FloatArray:
+    """Unit outward normals (k x 2) of the non-degenerate edges of the ccw polygon ``p``."""
+    e = np.concatenate([p[1:], p[:1]]) - p
     ln = np.hypot(e[:, 0], e[:, 1])
-    e = e[ln > 0.0] / ln[ln > 0.0, None]
-    n = np.column_stack([e[:, 1], -e[:, 0]])
-    pp, qq = p @ n.T, q @ n.T
-    sep = (pp.max(axis=0) <= qq.min(axis=0) + tol) | (qq.max(axis=0) <= pp.min(axis=0) + tol)
-    return bool(np.any(sep))
+    keep = ln > 0.0
+    return np.column_stack([e[keep, 1], -e[keep, 0]]) / ln[keep, None]
+
+
+def _disjoint(
+    p: FloatArray,
+    q: FloatArray,
+    tol: float = 0.0,
+    np_: FloatArray | None = None,
+    nq: FloatArray | None = None,
+) -> bool:
+    """Whether the convex polygons (or segments) ``p`` and ``q`` have disjoint interiors: a
+    separating axis among their edge normals (``np_``, ``nq`` if known), with an overlap of up
+    to ``tol`` m allowed."""
+    n = np.concatenate([_normals(p) if np_ is None else np_, _normals(q) if nq is None else nq])
+    pp, qq = n @ p.T, n @ q.T
+    sep = (pp.max(axis=1) <= qq.min(axis=1) + tol) | (qq.max(axis=1) <= pp.min(axis=1) + tol)
+    return bool(sep.any())
 
 
 def _overlap_area(p: FloatArray, q: FloatArray) -> float:
@@ -617,8 +663,9 @@ def feasible_sets_inflated(
     lo = np.array([p.min(axis=0) for p in polys]).reshape(-1, 2)
     hi = np.array([p.max(axis=0) for p in polys]).reshape(-1, 2)
     hulls: list[list[Point]] = []
+    normals: dict[int, FloatArray] = {}
     for i in range(wp.shape[0] - 1):
-        r = _segment_region(wp[i], wp[i + 1], box, polys, lo, hi, tol)
+        r = _segment_region(wp[i], wp[i + 1], box, polys, lo, hi, tol, normals)
         h = _hull([(float(x), float(y)) for x, y in r])
         if len(h) < 3 or abs(_area(h)) <= 0.0:
             raise PlanningError(f"the inflated set of path segment {i} degenerated")
