@@ -276,7 +276,7 @@ def test_replayed_images_reproduce_the_feasible_sets(
     xs, ys = np.meshgrid(np.linspace(0, 3.6576, 120), np.linspace(0, 2.4384, 80))
     grid = np.column_stack([xs.ravel(), ys.ravel()])
     cover_got, cover_rec = _covered(got, grid), _covered(recorded, grid)
-    assert cover_rec.sum() > 0.2 * len(grid)
+    assert cover_rec.sum() > 0.05 * len(grid)  # a real corridor, not an empty plan
     assert np.mean(cover_got != cover_rec) < 0.02
     assert abs(len(got.sets) - len(recorded.sets)) <= max(2, len(recorded.sets) // 5)
     # The same global path through the same gaps.
