@@ -16,6 +16,7 @@ sets covers the whole channel, hence every path through the channel.
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections import deque
 from collections.abc import Sequence
@@ -571,7 +572,17 @@ def _separating_line(
         )
     ps, po, dist = _nearest(a, b, V)
     if dist > tol:
+        # IRIS's line (perpendicular to the nearest-point direction) or one of the obstacle's
+        # edge lines, whichever keeps the segment's ends furthest away: near a corner the edge
+        # line can tilt away from the segment where IRIS's line would run along it.
         n = (po - ps) / dist
+        best = 2.0 * float(n @ po) - float(n @ a) - float(n @ b)
+        for m in -_normals(V):
+            cm = float(np.min(V @ m))
+            da, db = cm - float(m @ a), cm - float(m @ b)
+            if da >= -tol and db >= -tol and da + db > best:
+                n, best = m, da + db
+        return n, float(np.min(V @ n))
     else:
         nt = _touching_line(a, b, V, po, tol)
         if nt is None:
@@ -627,23 +638,59 @@ def _overlap_area(p: FloatArray, q: FloatArray) -> float:
     return abs(_area(pts))
 
 
+def _split_near_obstacles(
+    wp: FloatArray, polys: Sequence[FloatArray], lo: FloatArray, hi: FloatArray, gap: float
+) -> list[tuple[FloatArray, FloatArray]]:
+    """The path's segments, each split where it passes within ``gap`` m of a grown obstacle
+    away from its ends (10-90 % of its length).
+
+    A convex set holding the whole segment must then be thinner than that gap on the
+    obstacle's side *all along* the segment, also where the next set takes over; split there,
+    each part's set can tilt its line away from the obstacle (as at the path's corners).
+    """
+    out: list[tuple[FloatArray, FloatArray]] = []
+    for a, b in itertools.pairwise(wp):
+        smin, smax = np.minimum(a, b) - gap, np.maximum(a, b) + gap
+        near = np.flatnonzero(np.all(lo <= smax, axis=1) & np.all(hi >= smin, axis=1))
+        d = b - a
+        dd = float(d @ d)
+        ts: list[float] = []
+        for i in near:
+            V = polys[int(i)]
+            if V.shape[0] < 3:
+                continue
+            ps, _, dist = _nearest(a, b, V)
+            t = float((ps - a) @ d) / dd
+            if dist <= gap and 0.1 < t < 0.9:
+                ts.append(t)
+        pts = [a, *(a + t * d for t in sorted(ts)), b]
+        out.extend(itertools.pairwise(pts))
+    return out
+
+
 def feasible_sets_inflated(
     waypoints: ArrayLike,
     shrunk_field: tuple[float, float, float, float],
     grown: Sequence[ArrayLike],
     min_overlap: float = 1e-6,
     tol: float = 1e-9,
+    split_gap: float = 0.03,
+    min_width: float = 0.05,
 ) -> list[ConvexPolygon]:
     """One large convex feasible set per segment of the ``waypoints`` polyline (start to goal).
 
-    Each set is the rectangle ``shrunk_field`` = (xmin, ymin, xmax, ymax) cut by, for every
-    grown obstacle (convex vertex arrays, m) that reaches into it, the line through the
-    obstacle's point nearest to the segment perpendicular to the nearest-point direction (a
-    supporting line of the obstacle; where the segment touches the obstacle at a corner, the
-    supporting line at that corner most parallel to the segment). So every set is convex,
-    contains its whole segment, lies in the shrunk field and meets no grown obstacle's interior.
-    Consecutive sets share the waypoint between their segments; their overlap must have at
-    least ``min_overlap`` m^2 or the construction is refused.
+    Segments passing within ``split_gap`` m of a grown obstacle away from their ends are first
+    split there (one set per part). Each set is the rectangle ``shrunk_field`` = (xmin, ymin,
+    xmax, ymax) cut, nearest obstacle first, by one supporting line of every grown obstacle
+    (convex vertex arrays, m) that still reaches into it: the line perpendicular to the
+    nearest-point direction or one of the obstacle's edge lines, whichever keeps the segment's
+    ends furthest away; where the segment touches the obstacle at a corner, the supporting line
+    at that corner turned furthest from the segment. A set thinner on average than
+    ``min_width`` m (area / segment length) is replaced by the sets of the two halves of its
+    segment (at most 3 times). So every set is convex, contains its whole
+    segment, lies in the shrunk field and meets no grown obstacle's interior. Consecutive sets
+    share the point between their segments; their overlap must have at least ``min_overlap``
+    m^2 or the construction is refused.
 
     Raises:
         PlanningError: fewer than 2 waypoints, a segment entering a grown obstacle, a
@@ -664,11 +711,29 @@ def feasible_sets_inflated(
     hi = np.array([p.max(axis=0) for p in polys]).reshape(-1, 2)
     hulls: list[list[Point]] = []
     normals: dict[int, FloatArray] = {}
-    for i in range(wp.shape[0] - 1):
-        r = _segment_region(wp[i], wp[i + 1], box, polys, lo, hi, tol, normals)
+    # A first set around the start point alone: the robot starts with an arbitrary heading
+    # and, unable to reverse, may need room around the start to turn that the first segment's
+    # set (cut close to the start by an obstacle near the segment) does not give.
+    pieces = [(wp[0], wp[0]), *_split_near_obstacles(wp, polys, lo, hi, split_gap)]
+    todo = [(a, b, 0) for a, b in reversed(pieces)]
+    while todo:
+        a, b, depth = todo.pop()
+        r = _segment_region(a, b, box, polys, lo, hi, tol, normals)
         h = _hull([(float(x), float(y)) for x, y in r])
-        if len(h) < 3 or abs(_area(h)) <= 0.0:
-            raise PlanningError(f"the inflated set of path segment {i} degenerated")
+        length = float(np.hypot(*(b - a)))
+        area = abs(_area(h)) if len(h) >= 3 else 0.0
+        if depth < 3 and length > 0.0 and area < min_width * length:
+            # A thin strip: typically a segment touching obstacles on opposite sides at its
+            # two ends (an S-bend), where both end lines run almost along the segment. Each
+            # half is free at one end, so its set can open up there.
+            m = 0.5 * (a + b)
+            todo += [(m, b, depth + 1), (a, m, depth + 1)]
+            continue
+        if area <= 0.0:
+            raise PlanningError(
+                f"the inflated set of the path part ({a[0]:.3f}, {a[1]:.3f}) -> "
+                f"({b[0]:.3f}, {b[1]:.3f}) degenerated"
+            )
         hulls.append(h)
     arrs = [np.array(h) for h in hulls]
     for i in range(len(arrs) - 1):

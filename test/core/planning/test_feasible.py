@@ -141,8 +141,9 @@ def test_inflated_sets_span_a_passage_between_two_obstacles() -> None:
     )
     plan = plan_known(world)
     assert plan.ok, plan.message
-    assert len(plan.feasible_sets) == 1  # one straight segment: one set
-    (s,) = plan.feasible_sets
+    # One straight segment: the set around the start, then the segment's set.
+    assert len(plan.feasible_sets) == 2
+    s = plan.feasible_sets[1]
     assert s.contains((1.0, 0.2))
     assert s.contains((1.0, 1.8))
     # Across the gap it reaches both grown obstacles (0.8 + 0.09 .. 1.2 - 0.09, to 1 mm).
@@ -152,11 +153,41 @@ def test_inflated_sets_span_a_passage_between_two_obstacles() -> None:
     assert min(t.area for t in tri) < s.area
 
 
+def test_a_segment_grazing_an_obstacle_is_split_there() -> None:
+    # A straight path passing 1 cm below a grown square's corner halfway along: one set holding
+    # the whole segment would be 1 cm thick above it all along; split at the corner, the two
+    # sets tilt away from it and are much fatter.
+    corner = np.array([1.0, 1.01])
+    sq = ConvexPolygon.from_vertices(corner + np.array([[0, 0], [0.2, 0.2], [0, 0.4], [-0.2, 0.2]]))
+    cs = build_cspace((2.0, 2.0), [sq], 0.0)  # radius 0: the grown square is the square
+    wp = np.array([[0.2, 1.0], [1.8, 1.0]])
+    x0, y0, x1, y1 = shapely.bounds(cs.shrunk_field)
+    sets = feasible_sets_inflated(wp, (x0, y0, x1, y1), cs.grown)
+    whole = feasible_sets_inflated(wp, (x0, y0, x1, y1), cs.grown, split_gap=0.0)
+    # The start's set, then one set per part.
+    assert len(sets) == 3
+    assert len(whole) == 2
+    _check_sets(cs.free, sets, shapely.LineString(wp))
+    assert min(s.area for s in sets[1:]) > whole[1].area / 2
+    # Above the path near its start there is room in the split set, none in the whole one.
+    assert sets[1].contains((0.4, 1.05))
+    assert not whole[1].contains((0.4, 1.05))
+
+
+def test_the_first_inflated_set_surrounds_the_start() -> None:
+    # The robot may start facing anywhere and cannot reverse: the first set is the region
+    # around the start point itself, overlapping the first segment's set.
+    plan = plan_known(PAPER)
+    first = plan.feasible_sets[0]
+    x, y = PAPER.start[:2]
+    assert first.margin((x, y)) >= 0.15  # the field edge is 0.16 m away: room to turn
+
+
 def test_inflated_sets_of_the_paper_map_are_few_fat_and_valid() -> None:
     plan = plan_known(PAPER)
     assert plan.cspace is not None
     sets = plan.feasible_sets
-    assert len(sets) == len(plan.waypoints) - 1
+    assert len(sets) >= len(plan.waypoints) - 1
     _check_sets(plan.cspace.free, sets, shapely.LineString(plan.waypoints))
     tri = plan_known(PAPER, sets="triangles").feasible_sets
     assert len(sets) < len(tri)
@@ -193,8 +224,8 @@ def test_inflated_sets_of_random_funnel_paths(world: World) -> None:
         # Refusals are allowed (plan_known then falls back), but only for a thin overlap.
         assert "overlap by less than" in refused
         return
-    assert len(sets) == len(wp) - 1
+    # One set per segment, more where a segment passes close to an obstacle (split there).
+    assert len(sets) >= len(wp) - 1
     _check_sets(plan.cspace.free, sets, shapely.LineString(wp))
-    for s, a, b in zip(sets, wp[:-1], wp[1:], strict=True):
-        assert s.contains(a, tol=1e-8)
-        assert s.contains(b, tol=1e-8)
+    assert sets[0].contains(wp[0], tol=1e-8)
+    assert sets[-1].contains(wp[-1], tol=1e-8)
