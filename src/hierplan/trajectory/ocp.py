@@ -304,13 +304,18 @@ def _build(nlp: dict[str, Any], solver: str, max_iter: int, warm: bool) -> Any:
     interior point needs ~10-20 iterations of ~1-2 ms each (measured in bench_trajectory).
     """
     if solver == "ipopt":
+        # A loose tolerance and the adaptive barrier update: about 40 % less CPU per step on
+        # the paper world and random-6-101 (p50 31 -> 18 ms), no failed step more. Safety does
+        # not rest on the tolerance: every plan is certified on a dense grid (set margins,
+        # wheel limits) before it is followed.
         ip: dict[str, Any] = {
             "print_level": 0,
             "sb": "yes",
             "max_iter": max_iter,
-            "tol": 1e-7,
-            "acceptable_tol": 1e-5,
+            "tol": 1e-4,
+            "acceptable_tol": 1e-3,
             "acceptable_iter": 3,
+            "mu_strategy": "adaptive",
         }
         if warm:
             ip.update(

@@ -32,9 +32,11 @@ def test_paper_known_world() -> None:
     _check(load_world("paper_known"))
 
 
-# Random 6-obstacle worlds at the paper's density. With Algorithm A's triangle sets none of these
-# reached the goal (the sets in the passages between grown obstacles were thin strips across
-# the path); with the inflated per-segment sets every one does.
-@pytest.mark.parametrize("seed", [100, 101, 102])
+# Random 6-obstacle worlds at the paper's density. With Algorithm A's triangle sets none of the
+# first three reached the goal (the sets in the passages between grown obstacles were thin
+# strips across the path). 107 has a segment grazing an obstacle (split there), 110 a start
+# close to the first segment's set boundary (the set around the start), 113 an S-bend between
+# two obstacles (a thin strip, split in halves).
+@pytest.mark.parametrize("seed", [100, 101, 102, 107, 110, 113])
 def test_random_world(seed: int) -> None:
     _check(random_world(6, seed))
