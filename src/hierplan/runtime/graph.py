@@ -82,6 +82,12 @@ def resolve_world(world: str | None, unknown: bool) -> tuple[str, World]:
     return arg, loaded
 
 
+#: Default margin (m) added to the robot radius by the planners: the robot follows its plan
+#: with a few centimetres of tracking and localisation error, and the feasible sets' edges are
+#: exactly one radius from the obstacles.
+SAFETY_MARGIN = 0.02
+
+
 @dataclass(frozen=True)
 class GraphConfig:
     """What varies between runs of the graph.
@@ -90,8 +96,8 @@ class GraphConfig:
     unknown-map scenario (global planner in ``unknown`` mode); ``time_scale``: sim time / wall
     time; ``ice_port``: the emulator's port on 127.0.0.1 (``None``: a free one);
     ``params``: extra parameters per node name, overriding the defaults; ``safety_margin``
-    (m): added to the robot radius the planners plan for (``None``: 0.02 m on the known map,
-    0 on the unknown one, whose 0.25 m gaps on a 0.05 m grid leave no room for a margin).
+    (m): added to the robot radius the planners plan for (``None``: :data:`SAFETY_MARGIN`),
+    room for localisation and tracking error.
     """
 
     world: str | None = None
@@ -112,9 +118,7 @@ def scenario_graph(cfg: GraphConfig, root: Path | None = None) -> list[NodeSpec]
     unknown_nodes = set(cfg.params) - set(NODE_PACKAGES)
     if unknown_nodes:
         raise GraphError(f"parameters for unknown node(s): {', '.join(sorted(unknown_nodes))}")
-    margin = cfg.safety_margin
-    if margin is None:
-        margin = 0.0 if cfg.unknown else 0.02
+    margin = SAFETY_MARGIN if cfg.safety_margin is None else cfg.safety_margin
     if not (math.isfinite(margin) and margin >= 0.0):
         raise GraphError(f"safety margin must be >= 0 m, got {margin}")
     world_arg, world = resolve_world(cfg.world, cfg.unknown)

@@ -76,7 +76,7 @@ def test_unknown_scenario_and_overrides(tmp_path: Path) -> None:
     by = {s.name: params_of(s.argv) for s in specs}
     assert by["global_planner"]["mode"] == "unknown"
     assert by["sim_camera"]["world_file"] == "paper_unknown"
-    assert float(by["global_planner"]["robot_radius"]) == pytest.approx(0.09)  # no margin
+    assert float(by["global_planner"]["robot_radius"]) == pytest.approx(0.09 + 0.02)  # margin
     assert float(by["global_planner"]["grid_resolution"]) == pytest.approx(2.5 / 50)
     assert by["global_planner"]["sensor_horizon"] == "10"
     assert by["rhc_planner"]["horizon"] == "2.5"

@@ -39,7 +39,7 @@ def add_graph_arguments(p: argparse.ArgumentParser) -> None:
         type=float,
         default=None,
         metavar="M",
-        help="plan for the robot radius + M metres (default 0.02 known map, 0 unknown)",
+        help="plan for the robot radius + M metres (default 0.02)",
     )
     p.add_argument(
         "-p",
