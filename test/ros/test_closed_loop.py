@@ -24,17 +24,13 @@ from test.harness import Graph
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
-#: Not yet a gate: in every run made while this was written the rhc_planner stopped after
-#: certificate failures and never restarted (see docs/runtime.md, "Known problem"). The demo
-#: stops such a run after --stall seconds; the checks below still run and report. Remove this
-#: marker once the closed loop reaches the goal reliably.
-KNOWN_PROBLEM = pytest.mark.xfail(
-    reason="rhc_planner stalls in a controlled stop or leaves its corridor (collision)",
-    strict=False,
-)
-
-#: Time scale for CI speed (the graph keeps the wall-clock rates of camera/physics/commands).
+#: Time scale of the known scenario, for CI speed (the graph keeps the wall-clock rates of
+#: camera, physics and commands).
 TIME_SCALE = 2.0
+#: The unknown scenario runs in real time: at time scale 2 on a loaded 2-core machine the
+#: rhc_planner's solves lag the faster simulated clock in its tight 90-degree turns, and the
+#: tracking error then exceeds the 2 cm safety margin (seen once: the disc touched a corner).
+UNKNOWN_TIME_SCALE = 1.0
 
 
 def run_demo(graph: Graph, unknown: bool, time_scale: float, timeout: float) -> Path:
@@ -85,13 +81,11 @@ def check_run(out: Path, world_name: str) -> None:
     assert math.hypot(gt[-1][0] - gx, gt[-1][1] - gy) < 0.25
 
 
-@KNOWN_PROBLEM
 def test_known_scenario_reaches_the_goal(graph: Graph) -> None:
     out = run_demo(graph, unknown=False, time_scale=TIME_SCALE, timeout=120.0)
     check_run(out, "paper_known")
 
 
-@KNOWN_PROBLEM
 def test_unknown_scenario_reaches_the_goal(graph: Graph) -> None:
-    out = run_demo(graph, unknown=True, time_scale=TIME_SCALE, timeout=120.0)
+    out = run_demo(graph, unknown=True, time_scale=UNKNOWN_TIME_SCALE, timeout=300.0)
     check_run(out, "paper_unknown")
