@@ -69,18 +69,6 @@ def _stamp(seconds: float) -> TimeMsg:
     return TimeMsg(sec=int(sec), nanosec=min(int((seconds - sec) * 1e9), 999_999_999))
 
 
-class _LockedStatus:
-    """StatusPublisher made safe for this node's several threads (executor, Ice, worker)."""
-
-    def __init__(self, node: Any) -> None:
-        self._pub = StatusPublisher(node)
-        self._lock = threading.Lock()
-
-    def set(self, code: int, message: str = "") -> None:
-        with self._lock:
-            self._pub.set(code, message)
-
-
 class QwerkEmulator(Node):
     """The Qwerk emulator node (see the module docstring)."""
 
@@ -190,7 +178,7 @@ class QwerkEmulator(Node):
             Path(log_path).parent.mkdir(parents=True, exist_ok=True)
             self._log = open(log_path, "a", buffering=1)  # noqa: SIM115 - closed in on_shutdown
 
-        self._status = _LockedStatus(self)
+        self._status = StatusPublisher(self)
         self._pose_pub = self.create_publisher(PoseStamped, "ground_truth_pose", POSE)
         self._wheel_pub = self.create_publisher(WheelSpeeds, "applied_wheel_speeds", POSE)
         self._clock_pub = (

@@ -89,18 +89,6 @@ def _int_range(lo: int, hi: int) -> list[IntegerRange]:
     return [IntegerRange(from_value=lo, to_value=hi, step=1)]
 
 
-class _LockedStatus:
-    """StatusPublisher made safe for this node's several threads (executor, Ice, worker)."""
-
-    def __init__(self, node: Any) -> None:
-        self._pub = StatusPublisher(node)
-        self._lock = threading.Lock()
-
-    def set(self, code: int, message: str = "") -> None:
-        with self._lock:
-            self._pub.set(code, message)
-
-
 class TerkBridge(Node):
     """The TeRK bridge node (see the module docstring)."""
 
@@ -218,7 +206,7 @@ class TerkBridge(Node):
         self._tunables = {n: float(self.get_parameter(n).value) for n in _LIVE_PARAMS}
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
-        self._status = _LockedStatus(self)
+        self._status = StatusPublisher(self)
         self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self.create_subscription(WheelSpeeds, "wheel_speeds", self._on_wheel_speeds, COMMAND)
         self.create_timer(1.0, self._publish_diagnostics)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import sys
+import threading
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -17,7 +18,9 @@ __all__ = ["StatusPublisher", "run_node"]
 
 class StatusPublisher:
     """Publishes ``hierplan_msgs/PlannerStatus`` on ``planner_status`` when the code or message
-    changes (and on :meth:`republish`), and logs each change once."""
+    changes (and on :meth:`republish`), and logs each change once.
+
+    Safe to call from several threads (executor callbacks, Ice and worker threads)."""
 
     def __init__(self, node: Node, topic: str = "planner_status") -> None:
         from hierplan_msgs.msg import PlannerStatus
@@ -26,29 +29,32 @@ class StatusPublisher:
         self._type = PlannerStatus
         self._pub = node.create_publisher(PlannerStatus, topic, STATUS)
         self._last: tuple[int, str] | None = None
+        self._lock = threading.RLock()
 
     def set(self, code: int, message: str = "") -> None:
         """Report ``code`` (a ``PlannerStatus`` constant) with a human-readable message."""
-        if self._last == (code, message):
-            return
-        self._last = (code, message)
-        log = self._node.get_logger()
-        # Two call sites: rclpy's logger refuses one call site logging at two severities.
-        if code == self._type.OK:
-            log.info(f"status {code}: {message}")
-        else:
-            log.warning(f"status {code}: {message}")
-        self.republish()
+        with self._lock:
+            if self._last == (code, message):
+                return
+            self._last = (code, message)
+            log = self._node.get_logger()
+            # Two call sites: rclpy's logger refuses one call site logging at two severities.
+            if code == self._type.OK:
+                log.info(f"status {code}: {message}")
+            else:
+                log.warning(f"status {code}: {message}")
+            self.republish()
 
     def republish(self) -> None:
         """Publish the current status again (e.g. periodically)."""
-        if self._last is None:
-            return
-        msg = self._type()
-        msg.header.stamp = self._node.get_clock().now().to_msg()
-        msg.node = self._node.get_fully_qualified_name()
-        msg.code, msg.message = self._last
-        self._pub.publish(msg)
+        with self._lock:
+            if self._last is None:
+                return
+            msg = self._type()
+            msg.header.stamp = self._node.get_clock().now().to_msg()
+            msg.node = self._node.get_fully_qualified_name()
+            msg.code, msg.message = self._last
+            self._pub.publish(msg)
 
 
 def run_node(
