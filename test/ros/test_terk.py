@@ -272,7 +272,6 @@ def test_bad_wheel_speeds_never_reach_the_wire(graph: Graph, probe: Probe, tmp_p
     drv = Driver(probe)
     drv.wait_for_bridge()
     drv.drive(0.1, 0.1, 0.5)
-    t_nan = time.time()
     bad = [
         (math.nan, 0.1),
         (0.1, math.inf),
@@ -285,8 +284,17 @@ def test_bad_wheel_speeds_never_reach_the_wire(graph: Graph, probe: Probe, tmp_p
     for left, right in bad:
         drv.drive(left, right, 0.25)
     drv.drive(0.3, 0.6, 0.25)  # over the limit: scaled to keep the curvature
-    drv.spin_for(0.5)
-    entries = read_log(log)
+
+    def scaled_pairs(es: list[dict[str, Any]]) -> list[dict[str, Any]]:
+        return [
+            e
+            for e in speed_entries(es)
+            if e["velocities"][1] == MAX_TICKS and abs(2 * e["velocities"][0] - MAX_TICKS) <= 2
+        ]
+
+    # The bridge keeps sending the last command until its 2 s watchdog: wait for it on the wire
+    # rather than for a fixed time (a loaded machine delays delivery by a second or more).
+    entries = wait_for_log(probe, log, scaled_pairs, 30.0, "the scaled over-limit pair")
     assert entries, "the emulator received commands"
     for e in entries:
         assert e["problems"] == [], e
@@ -294,14 +302,17 @@ def test_bad_wheel_speeds_never_reach_the_wire(graph: Graph, probe: Probe, tmp_p
         assert all(v >= 0 for v in e["velocities"]), e  # min_wheel_speed 0: never backwards
     speeds = speed_entries(entries)
     assert any(max(e["velocities"][:2]) == MAX_TICKS for e in speeds), "over-limit is clamped"
-    scaled = [
-        e
-        for e in speeds
-        if e["velocities"][1] == MAX_TICKS and abs(2 * e["velocities"][0] - MAX_TICKS) <= 2
-    ]
-    assert scaled, "an over-limit pair keeps its ratio"
-    # NaN / inf stop the motors at once, long before the watchdog would.
-    assert any(e["off"] for e in entries if t_nan < e["t"] < t_nan + 1.5)
+    assert scaled_pairs(entries), "an over-limit pair keeps its ratio"
+    # NaN / inf stop the motors at once, long before the watchdog would: a MotorOff lies between
+    # the last good (0.1, 0.1) command and the first clamped (-0.5, 0.1) -> (0, 0.1) one. Commands
+    # arrive every 50 ms throughout, so the 2 s watchdog cannot be what sent it. (Judged by order
+    # on the wire, not by wall-clock time, which a loaded machine stretches.)
+    tick = abs(DriveConfig().rim_to_ticks(0.1, "left"))
+    good = [i for i, e in enumerate(entries) if e in speeds and e["velocities"][:2] == [tick, tick]]
+    clamped = [i for i, e in enumerate(entries) if e in speeds and e["velocities"][:2] == [0, tick]]
+    assert good, "(0.1, 0.1) on the wire"
+    assert clamped, "(-0.5, 0.1) clamped to (0, 0.1) on the wire"
+    assert any(e["off"] for e in entries[good[-1] : clamped[0]]), "MotorOff on the refusal"
     codes = status_codes(status, "terk_bridge")
     assert PlannerStatus.INVALID_INPUT in codes
 
