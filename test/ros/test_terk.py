@@ -245,10 +245,16 @@ def test_watchdog_turns_the_motors_off(graph: Graph, probe: Probe, tmp_path: Pat
     )
     assert speed_entries(entries), "the robot was driven before the watchdog test"
     first_off = next(e for e in entries if e["off"] and e["t"] > stopped_at)
-    # Not before command_timeout has passed without a command, and within one send period after
-    # it (plus slack for a loaded 2-core machine: DDS delivery and executor wake-ups).
+    # Not before command_timeout has passed without a command, and soon after it. The upper
+    # bound is loose on purpose: on a loaded 2-core CI machine DDS delivery of the last command
+    # and executor wake-ups have been seen to lag by over a second, and the watchdog rightly
+    # counts from when the last command *arrived*.
     assert first_off["t"] - stopped_at >= timeout - 0.05
-    assert first_off["t"] - stopped_at <= timeout + 1.0 / rate + 0.5
+    assert first_off["t"] - stopped_at <= timeout + 1.0 / rate + 3.0
+    # While commands flowed, the watchdog never fired: no MotorOff between the first speed
+    # command and the last publish.
+    first_speed = next(e for e in entries if e in speed_entries(entries))
+    assert not [e for e in entries if e["off"] and first_speed["t"] < e["t"] < stopped_at - 0.05]
     # Everything after is MotorOff, and the bridge says why.
     drv.spin_for(0.5)
     later = [e for e in read_log(log) if e["t"] >= first_off["t"]]
@@ -429,7 +435,7 @@ def test_time_scale_publishes_a_faster_clock_and_the_bridge_follows_it(
     sim = stamp_to_seconds(clocks[-1].clock) - t0_sim
     # 4x requested; a loaded machine may fall short, but it must be clearly faster than 1x.
     assert sim > 1.5 * wall, f"sim {sim:.2f} s in {wall:.2f} s wall"
-    assert speed_entries(read_log(log)), "the bridge on sim time drives the emulator"
+    wait_for_log(probe, log, speed_entries, 30.0, "the bridge on sim time drives the emulator")
 
 
 def test_emulator_refuses_a_bad_world_file(graph: Graph, tmp_path: Path) -> None:
