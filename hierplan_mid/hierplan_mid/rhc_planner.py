@@ -1,17 +1,27 @@
 """Node ``rhc_planner``: the receding-horizon B-spline planner (paper Sec. III.B.2-4).
 
 Subscribes ``feasible_sets`` (hierplan_msgs/FeasibleSetArray, latched) and ``robot_pose``
-(geometry_msgs/PoseStamped); every ``period`` seconds solves the OCP from the newest pose and
-publishes ``trajectory`` (hierplan_msgs/BSplineTrajectory with solver status, iterations and
-solve time); at ``command_rate`` Hz publishes ``wheel_speeds`` (hierplan_msgs/WheelSpeeds)
-evaluated on the node clock (so ``use_sim_time`` works) from the current trajectory, always
-inside the wheel limits. Zero wheel speeds with a ``planner_status`` of NO_POSE / STALE_INPUT
-(no pose within ``pose_timeout``) / NO_PLAN; SOLVER_FAILED while falling back or stopping;
+(geometry_msgs/PoseStamped). Each new pose wakes the solver (``solve_on_pose``, default on): the
+OCP is solved from that pose at once, or, when a solve is still running, from the newest pose
+when it ends (poses in between are skipped, never queued). A timer every ``period`` seconds
+solves when no pose-driven solve happened within the last period (and always when
+``solve_on_pose`` is off, the paper's fixed-rate loop), and reports NO_POSE / STALE_INPUT /
+NO_PLAN when there is nothing to solve from. Each solve publishes ``trajectory``
+(hierplan_msgs/BSplineTrajectory with solver status, iterations and solve time) and, right
+after it, a ``wheel_speeds`` command from the new trajectory; besides, at ``command_rate`` Hz
+``wheel_speeds`` (hierplan_msgs/WheelSpeeds) is evaluated on the node clock (so
+``use_sim_time`` works) from the current trajectory, always inside the wheel limits.
+
+``WheelSpeeds.header.stamp`` is the stamp of the ``robot_pose`` (for the localiser: of the
+camera image) the commanded trajectory was solved from, so image -> command latency can be
+measured on the wire; a stop with no trajectory (no pose, stale pose, no plan) is stamped
+with the node clock. Zero wheel speeds with a ``planner_status`` of NO_POSE / STALE_INPUT (no
+pose within ``pose_timeout``) / NO_PLAN; SOLVER_FAILED while falling back or stopping;
 GOAL_REACHED within ``goal_tolerance`` of the last waypoint.
 
-Callback groups: subscriptions, the solve timer and the command timer each have their own
-mutually exclusive group, so on run_node's MultiThreadedExecutor a solve never starves the pose
-subscription or the 50 Hz commands.
+Callback groups: subscriptions, the solves (pose wake-up and timer) and the command timer each
+have their own mutually exclusive group, so on run_node's MultiThreadedExecutor a solve never
+starves the pose subscription or the 50 Hz commands, and two solves never overlap.
 """
 
 from __future__ import annotations
@@ -72,6 +82,17 @@ class RhcPlannerNode(Node):
                 ),
             )
         self.declare_parameter(
+            "solve_on_pose",
+            True,
+            ParameterDescriptor(
+                description=(
+                    "solve as soon as a new robot_pose arrives (off: only every period, the "
+                    "paper's fixed-rate loop)"
+                ),
+                type=ParameterType.PARAMETER_BOOL,
+            ),
+        )
+        self.declare_parameter(
             "solver",
             OCPConfig().solver,
             ParameterDescriptor(
@@ -84,6 +105,13 @@ class RhcPlannerNode(Node):
         self._pose: tuple[float, float, float] | None = None
         self._pose_time: float | None = None
         self._pose_stamp = 0.0
+        self._pose_stamp_msg = Time()
+        # Poses are numbered as they arrive; a pose-driven solve only runs for a newer one.
+        self._pose_seq = 0
+        self._solved_seq = 0
+        self._last_solve: float | None = None  # node-clock time the last solve began
+        # Stamp of the pose the followed trajectory was solved from (WheelSpeeds' stamp).
+        self._traj_stamp: Time | None = None
         self._plan_id: int | None = None
         self._plan: tuple[list[Any], list[tuple[float, float]]] | None = None
         self._new_plan = False
@@ -106,8 +134,12 @@ class RhcPlannerNode(Node):
         self._traj_pub = self.create_publisher(BSplineTrajectory, "trajectory", TRAJECTORY)
         self._cmd_pub = self.create_publisher(WheelSpeeds, "wheel_speeds", COMMAND)
         self._solve_timer = self.create_timer(
-            self._p("period"), self._on_solve, callback_group=self._solve_group
+            self._p("period"), self._on_solve_timer, callback_group=self._solve_group
         )
+        # A new pose triggers this guard condition; its callback shares the solve group with
+        # the timer, so solves never overlap and a pose arriving during a solve is taken (the
+        # newest one) as soon as the running solve ends.
+        self._wake = self.create_guard_condition(self._on_wake, callback_group=self._solve_group)
         self._cmd_timer = self.create_timer(
             1.0 / self._p("command_rate"), self._on_command, callback_group=self._cmd_group
         )
@@ -168,6 +200,10 @@ class RhcPlannerNode(Node):
             self._pose = xyt
             self._pose_time = self._now()
             self._pose_stamp = stamp
+            self._pose_stamp_msg = msg.header.stamp
+            self._pose_seq += 1
+        if self._p("solve_on_pose"):
+            self._wake.trigger()
 
     def _on_sets(self, msg: FeasibleSetArray) -> None:
         if msg.status != FeasibleSetArray.STATUS_OK or not msg.sets:
@@ -191,7 +227,7 @@ class RhcPlannerNode(Node):
             self._plan_id = msg.plan_id
             self._new_plan = True
 
-    # -- the solve (every period) --------------------------------------------------------------
+    # -- the solve (on each new pose, else every period) -------------------------------------
 
     def _halt(self, code: int, message: str) -> None:
         if self._planner is not None:
@@ -199,11 +235,42 @@ class RhcPlannerNode(Node):
         self._halted_reason = (code, message)
         self.status.set(code, message)
 
-    def _on_solve(self) -> None:
+    def _on_wake(self) -> None:
+        """A new pose arrived: solve from the newest one, unless it was solved already."""
+        with self._lock:
+            fresh = self._pose_seq > self._solved_seq
+        if fresh:
+            self._solve()
+
+    def _on_solve_timer(self) -> None:
+        """Every period: the fixed-rate loop when ``solve_on_pose`` is off. Otherwise a solve
+        only for a pose no solve has taken yet and when none began within the last period,
+        and without a new pose the input checks alone, so NO_PLAN / NO_POSE / STALE_INPUT are
+        reported (and the wheels stopped) when no pose arrives."""
+        if not self._p("solve_on_pose") or self._rebuild or self._planner is None:
+            self._solve()
+            return
         now = self._now()
         with self._lock:
+            fresh = self._pose_seq > self._solved_seq
+            pose_time, no_plan = self._pose_time, self._plan is None
+        if fresh:
+            if self._last_solve is None or now - self._last_solve >= self._p("period"):
+                self._solve()
+        elif no_plan:
+            self._halt(PlannerStatus.NO_PLAN, "no feasible sets received")
+        elif pose_time is None:
+            self._halt(PlannerStatus.NO_POSE, "no robot_pose received yet")
+        elif now - pose_time > self._p("pose_timeout"):
+            self._halt(PlannerStatus.STALE_INPUT, f"robot_pose is {now - pose_time:.2f} s old")
+
+    def _solve(self) -> None:
+        now = self._now()
+        self._last_solve = now
+        with self._lock:
             pose, pose_time, plan = self._pose, self._pose_time, self._plan
-            stamp = self._pose_stamp
+            stamp, stamp_msg = self._pose_stamp, self._pose_stamp_msg
+            self._solved_seq = self._pose_seq
             new_plan, self._new_plan = self._new_plan, False
             rebuild, self._rebuild = self._rebuild, False
         if rebuild or self._planner is None:
@@ -215,7 +282,7 @@ class RhcPlannerNode(Node):
             if abs(self._solve_timer.timer_period_ns * 1e-9 - self._p("period")) > 1e-9:
                 self._solve_timer.cancel()
                 self._solve_timer = self.create_timer(
-                    self._p("period"), self._on_solve, callback_group=self._solve_group
+                    self._p("period"), self._on_solve_timer, callback_group=self._solve_group
                 )
             new_plan = plan is not None
         planner = self._planner
@@ -240,11 +307,18 @@ class RhcPlannerNode(Node):
         # older than pose_timeout): commands are evaluated at "now", so the camera and transport
         # latency between the measurement and this solve is accounted for.
         t_plan = stamp if 0.0 <= now - stamp <= self._p("pose_timeout") else now
+        before = planner.trajectory
         try:
             rep = planner.step(t_plan, pose)
         except HierplanError as exc:
             self._halt(PlannerStatus.INVALID_INPUT, str(exc))
             return
+        traj = planner.trajectory
+        if traj is not None and traj is not before:
+            # A new trajectory, solved from this pose: command from it at once (stamped with
+            # the pose's stamp) instead of waiting for the next command tick.
+            self._traj_stamp = stamp_msg
+            self._on_command()
         if rep.state is PlannerState.GOAL_REACHED:
             self.status.set(PlannerStatus.GOAL_REACHED, rep.message)
         elif rep.state in (PlannerState.FALLBACK, PlannerState.STOPPING):
@@ -253,7 +327,6 @@ class RhcPlannerNode(Node):
             self.status.set(PlannerStatus.NO_PLAN, rep.message)
         else:
             self.status.set(PlannerStatus.OK, "following the plan")
-        traj = planner.trajectory
         if traj is None or rep.solve_ms == 0.0:
             return  # nothing was solved this period (e.g. goal reached)
         out = BSplineTrajectory()
@@ -279,21 +352,28 @@ class RhcPlannerNode(Node):
     def _on_command(self) -> None:
         now = self._now()
         ul, ur = 0.0, 0.0
+        stamp: Time | None = None
         planner = self._planner
         with self._lock:
             pose_time = self._pose_time
         stale = pose_time is None or now - pose_time > self._p("pose_timeout")
         if planner is not None and self._halted_reason is None and not stale:
+            # Read the stamp before the command: a solve replacing the trajectory in between
+            # then at worst stamps the new command with the older pose (never a newer one).
+            stamp = self._traj_stamp
+            if planner.trajectory is None:
+                stamp = None
             ul, ur = planner.command(now)
         elif stale and pose_time is not None and planner is not None:
             # Between solves: stop at once, the next solve reports STALE_INPUT.
             planner.halt()
-        self.publish_wheels(ul, ur)
+        self.publish_wheels(ul, ur, stamp)
 
-    def publish_wheels(self, left: float, right: float) -> None:
-        """Publish one WheelSpeeds command (m/s)."""
+    def publish_wheels(self, left: float, right: float, stamp: Time | None = None) -> None:
+        """Publish one WheelSpeeds command (m/s), stamped with ``stamp`` (the pose its
+        trajectory was solved from) or, when ``None``, with the node clock."""
         msg = WheelSpeeds()
-        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.header.stamp = stamp if stamp is not None else self.get_clock().now().to_msg()
         msg.header.frame_id = "base_link"
         msg.left, msg.right = float(left), float(right)
         self._cmd_pub.publish(msg)

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from typing import Any
 
 import pytest
@@ -140,3 +141,72 @@ def test_out_of_range_parameter_is_refused(graph: Graph, probe: Probe) -> None:
         "goal_tolerance", ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=0.1)
     )
     assert ok.successful
+
+
+def test_each_new_pose_is_solved_and_its_stamp_carried_to_the_wheel_commands(
+    graph: Graph, probe: Probe
+) -> None:
+    """solve_on_pose: poses are sent one at a time, the next only once a wheel command carrying
+    the previous pose's stamp arrived (event-based, no timing windows). Every pose gets its own
+    trajectory, starting at the pose's stamp, and every moving command is stamped with the stamp
+    of a pose that was sent (the pose its trajectory was solved from)."""
+    from geometry_msgs.msg import PoseStamped
+
+    from hierplan.ros.convert import stamp_to_seconds
+    from hierplan_msgs.msg import BSplineTrajectory, FeasibleSetArray, WheelSpeeds
+
+    # A long period: the timer alone would solve at most every 2 s; a generous pose timeout so
+    # a slow solve on a loaded machine still starts at the pose's stamp.
+    _start(graph, probe, period=2.0, pose_timeout=10.0)
+    sets_pub = probe.node.create_publisher(FeasibleSetArray, "feasible_sets", LATCHED)
+    pose_pub = probe.node.create_publisher(PoseStamped, "robot_pose", POSE)
+    wheels = probe.subscribe("wheel_speeds", WheelSpeeds, COMMAND)
+    trajs = probe.subscribe("trajectory", BSplineTrajectory, TRAJECTORY)
+    sets_pub.publish(_plan_msg(probe))
+    probe.wait_for_publisher("/trajectory", timeout=30.0)
+    sent: list[float] = []
+
+    def send(i: int) -> float:
+        stamp = probe.node.get_clock().now().to_msg()
+        sent.append(stamp_to_seconds(stamp))
+        pose_pub.publish(pose_stamped(0.3 + 0.005 * i, 0.3, 0.0, stamp))
+        return sent[-1]
+
+    def commanded(s: float) -> Callable[[], bool]:
+        return lambda: any(stamp_to_seconds(w.header.stamp) == s for w in wheels)
+
+    # Until the plan has reached the node a pose is not solved from: resend until one is.
+    deadline = time.monotonic() + 60.0
+    first = send(0)
+    while not commanded(first)():
+        assert time.monotonic() < deadline, "no wheel command stamped with a sent pose"
+        _spin_quietly(probe, commanded(first), 1.0)
+        if not commanded(first)():
+            first = send(0)
+    lockstep = []
+    for i in range(1, 7):
+        s = send(i)
+        lockstep.append(s)
+        probe.spin_until(commanded(s), 60.0, f"a wheel command stamped with pose {i}")
+
+    # The trajectory is published just after its first command: wait for the last one. Its
+    # start_time went through float seconds, so it equals the pose stamp to about a microsecond.
+    def starts_at(s: float) -> bool:
+        return any(abs(stamp_to_seconds(t.start_time) - s) < 1e-5 for t in trajs)
+
+    probe.spin_until(lambda: starts_at(lockstep[-1]), 30.0, "the last pose's trajectory")
+    for s in lockstep:
+        assert starts_at(s), f"no trajectory starts at the stamp of pose {s:.6f}"
+    moving = [w for w in wheels if w.left > 0.0 or w.right > 0.0]
+    assert moving
+    assert {stamp_to_seconds(w.header.stamp) for w in moving} <= set(sent)
+    for w in wheels:
+        assert 0.0 <= w.left <= MAX + 1e-12
+        assert 0.0 <= w.right <= MAX + 1e-12
+
+
+def _spin_quietly(probe: Probe, done: Any, timeout: float) -> None:
+    """Spin until ``done()`` or ``timeout`` seconds, without failing."""
+    end = time.monotonic() + timeout
+    while not done() and time.monotonic() < end:
+        probe.executor.spin_once(timeout_sec=0.05)
