@@ -55,6 +55,13 @@ _RANGES: dict[str, tuple[float, float, float, str]] = {
     # name: (default, min, max, description)
     "horizon": (4.0, 0.5, 20.0, "OCP horizon T, s (paper: 4 known map, 5 unknown)"),
     "period": (0.1, 0.02, 2.0, "re-planning period dT, s"),
+    "min_solve_interval": (
+        0.05,
+        0.0,
+        2.0,
+        "solve_on_pose: a pose arriving sooner than this after the last solve began is "
+        "skipped, not solved from later, s",
+    ),
     "command_rate": (50.0, 1.0, 200.0, "wheel command rate, Hz"),
     "max_wheel_speed": (0.1524, 0.01, 2.0, "maximum wheel rim speed, m/s"),
     "min_wheel_speed": (0.0, 0.0, 2.0, "minimum wheel rim speed, m/s (0: no reversing)"),
@@ -236,11 +243,19 @@ class RhcPlannerNode(Node):
         self.status.set(code, message)
 
     def _on_wake(self) -> None:
-        """A new pose arrived: solve from the newest one, unless it was solved already."""
+        """A new pose arrived: solve from the newest one, unless it was solved already or the
+        last solve began less than ``min_solve_interval`` ago. A skipped pose is not solved
+        from later (the next pose wakes the solver again), so every solve starts from a pose
+        that has just arrived instead of one that waited for the solver; and the solve rate,
+        hence the CPU the planner takes from the camera and the localiser, stays bounded."""
         with self._lock:
             fresh = self._pose_seq > self._solved_seq
-        if fresh:
-            self._solve()
+        last = self._last_solve
+        if not fresh:
+            return
+        if last is not None and self._now() - last < self._p("min_solve_interval"):
+            return
+        self._solve()
 
     def _on_solve_timer(self) -> None:
         """Every period: the fixed-rate loop when ``solve_on_pose`` is off. Otherwise a solve

@@ -156,8 +156,9 @@ def test_each_new_pose_is_solved_and_its_stamp_carried_to_the_wheel_commands(
     from hierplan_msgs.msg import BSplineTrajectory, FeasibleSetArray, WheelSpeeds
 
     # A long period: the timer alone would solve at most every 2 s; a generous pose timeout so
-    # a slow solve on a loaded machine still starts at the pose's stamp.
-    _start(graph, probe, period=2.0, pose_timeout=10.0)
+    # a slow solve on a loaded machine still starts at the pose's stamp; no minimum interval
+    # between solves (the poses come back to back).
+    _start(graph, probe, period=2.0, pose_timeout=10.0, min_solve_interval=0.0)
     sets_pub = probe.node.create_publisher(FeasibleSetArray, "feasible_sets", LATCHED)
     pose_pub = probe.node.create_publisher(PoseStamped, "robot_pose", POSE)
     wheels = probe.subscribe("wheel_speeds", WheelSpeeds, COMMAND)
