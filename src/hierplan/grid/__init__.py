@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from hierplan.grid.errors import GridError, GridQueryError, MapFormatError, ScenarioFormatError
 from hierplan.grid.explore import ExplorationResult, Explorer, LearnedMap, explore
-from hierplan.grid.graph import HEURISTICS, SQRT2, GridGraph
+from hierplan.grid.graph import DIAG_COST, HEURISTICS, SQRT2, GridGraph
 from hierplan.grid.movingai import (
     Scenario,
     check_scenarios,
@@ -45,6 +45,7 @@ from hierplan.grid.unknown_planner import UnknownPlanner, UnknownPlannerConfigEr
 __all__ = [
     "ALGORITHMS",
     "BACKENDS",
+    "DIAG_COST",
     "HEURISTICS",
     "SQRT2",
     "DStarLite",

@@ -8,6 +8,19 @@ when move ``k`` is allowed) and :attr:`GridGraph.moves` maps a mask to the tuple
 Moves: 4-connected (cost 1) or 8-connected (diagonals cost sqrt(2), allowed only when both
 orthogonal neighbours are free, the Moving AI rule). Every move is symmetric, so successors
 and predecessors coincide.
+
+The searches use :data:`DIAG_COST` for a diagonal: sqrt(2) rounded *up* to a multiple of
+2**-31 (1.1e-11 above it). Every sum of such costs (and of the octile heuristic, built from
+the same two costs) below 2**22 cells is then exact in floating point, so a path's cost no
+longer depends on the order in which its moves were added. With ``math.sqrt(2)`` two paths of
+equal length in exact arithmetic came out a few ulps apart, which (a) randomised the
+tie-breaking of all three searches among equally good vertices (A* dived far less straight
+than its ``h`` tie-break intends) and (b) made LPA*/D* Lite lower an ``rhs`` by one ulp and
+re-expand whole regions for nothing. Rounding up keeps the Euclidean heuristic consistent;
+two paths whose true lengths differ keep their order as long as their numbers of diagonal
+moves differ by fewer than about 170,000 (|a + b sqrt(2)| >= 0.35 / |b| for integers a, b),
+and equal true lengths stay exactly equal. Lengths reported by the searches are therefore
+within 1.1e-11 per diagonal of the true length (:meth:`GridGraph.path_length` uses sqrt(2)).
 """
 
 from __future__ import annotations
@@ -21,9 +34,12 @@ import numpy as np
 from hierplan.grid.errors import GridQueryError
 from hierplan.grid.occupancy import BoolArray, OccupancyGrid
 
-__all__ = ["HEURISTICS", "SQRT2", "GridGraph"]
+__all__ = ["DIAG_COST", "HEURISTICS", "SQRT2", "GridGraph"]
 
 SQRT2 = math.sqrt(2.0)
+#: The diagonal move cost of the searches: sqrt(2) rounded up to a multiple of 2**-31 (see
+#: the module docstring: exact, order-independent sums).
+DIAG_COST = math.ceil(SQRT2 * 2.0**31) / 2.0**31
 
 #: Heuristics by name; "manhattan" is admissible only on a 4-connected grid.
 HEURISTICS = ("octile", "euclidean", "manhattan", "zero")
@@ -71,7 +87,7 @@ class GridGraph:
         dirs = _ORTHO + (_DIAG if connectivity == 8 else ())
         self._dirs = dirs
         self.offsets = tuple(dx + dy * stride for dx, dy in dirs)
-        costs = tuple(1.0 if dx == 0 or dy == 0 else SQRT2 for dx, dy in dirs)
+        costs = tuple(1.0 if dx == 0 or dy == 0 else DIAG_COST for dx, dy in dirs)
         nd = len(dirs)
         #: moves[mask] -> ((offset, cost), ...) for every legal move in the mask.
         self.moves: tuple[tuple[tuple[int, float], ...], ...] = tuple(
@@ -94,7 +110,8 @@ class GridGraph:
         dx = np.arange(stride, dtype=np.float64)[:, None]
         dy = np.arange(h + 2, dtype=np.float64)[None, :]
         if heuristic == "octile":
-            table = np.maximum(dx, dy) + (SQRT2 - 1.0) * np.minimum(dx, dy)
+            # (max - min) straight moves and min diagonals, summed exactly like a path.
+            table = (np.maximum(dx, dy) - np.minimum(dx, dy)) + DIAG_COST * np.minimum(dx, dy)
         elif heuristic == "euclidean":
             table = np.hypot(dx, dy)
         elif heuristic == "manhattan":
@@ -212,12 +229,25 @@ class GridGraph:
         return [(self.xs[n] - 1, self.ys[n] - 1) for n in nodes]
 
     @staticmethod
-    def path_length(cells: Sequence[Sequence[int]]) -> float:
-        """Length (cells) of a path of cells: 1 per straight, sqrt(2) per diagonal move."""
+    def _moves_of(cells: Sequence[Sequence[int]]) -> tuple[int, int]:
         straight = diag = 0
         for a, b in itertools.pairwise(cells):
             if a[0] != b[0] and a[1] != b[1]:
                 diag += 1
             else:
                 straight += 1
+        return straight, diag
+
+    @staticmethod
+    def path_length(cells: Sequence[Sequence[int]]) -> float:
+        """Length (cells) of a path of cells: 1 per straight, sqrt(2) per diagonal move."""
+        straight, diag = GridGraph._moves_of(cells)
         return straight + diag * SQRT2
+
+    @staticmethod
+    def path_cost(cells: Sequence[Sequence[int]]) -> float:
+        """Cost of a path as the searches count it (:data:`DIAG_COST` per diagonal): exactly
+        the ``length`` a search reports for that path (within 1.1e-11 per diagonal of
+        :meth:`path_length`)."""
+        straight, diag = GridGraph._moves_of(cells)
+        return straight + diag * DIAG_COST

@@ -40,7 +40,7 @@ __all__ = [
 #: Backend names accepted by the search API, the exploration and the CLI.
 BACKENDS = ("auto", "native", "python")
 #: The ABI version the kernels must report (bumped with every change of the C structs).
-ABI_VERSION = 2
+ABI_VERSION = 3
 #: Where the shared library is looked for (tests point it elsewhere).
 LIBRARY_PATH = Path(__file__).resolve().parent / "_native" / "libgridsearch.so"
 
@@ -88,12 +88,14 @@ class _Lpa(ctypes.Structure):
         ("rhs", _f64p),
         ("k1", _f64p),
         ("k2", _f64p),
-        ("heap", _i32p),
+        ("heap_u", _i32p),
+        ("heap_o", _i32p),
         ("pos", _i32p),
-        ("heap_len", ctypes.c_int32),
+        ("cls", ctypes.POINTER(ctypes.c_uint8)),
+        ("len_u", ctypes.c_int32),
+        ("len_o", ctypes.c_int32),
         ("source", ctypes.c_int32),
         ("target", ctypes.c_int32),
-        ("_pad", ctypes.c_int32),
         ("km", ctypes.c_double),
         ("expansions", ctypes.c_int64),
     ]
@@ -345,8 +347,10 @@ class NativeLPAStar:
         self.rhs = np.full(n, math.inf)
         self._k1 = np.zeros(n)
         self._k2 = np.zeros(n)
-        self._heap = np.zeros(n, dtype=np.int32)
+        self._heap_u = np.zeros(n, dtype=np.int32)
+        self._heap_o = np.zeros(n, dtype=np.int32)
         self._pos = np.full(n, -1, dtype=np.int32)
+        self._cls = np.zeros(n, dtype=np.uint8)
         self._path = np.empty(n, dtype=np.int32)
         self._path_p = self._path.ctypes.data_as(_i32p)
         self._st = _Lpa(
@@ -354,12 +358,14 @@ class NativeLPAStar:
             self.rhs.ctypes.data_as(_f64p),
             self._k1.ctypes.data_as(_f64p),
             self._k2.ctypes.data_as(_f64p),
-            self._heap.ctypes.data_as(_i32p),
+            self._heap_u.ctypes.data_as(_i32p),
+            self._heap_o.ctypes.data_as(_i32p),
             self._pos.ctypes.data_as(_i32p),
+            self._cls.ctypes.data_as(ctypes.POINTER(ctypes.c_uint8)),
+            0,
             0,
             src,
             tgt,
-            0,
             0.0,
             0,
         )

@@ -130,8 +130,23 @@ class LPAStar:
 
     ``g`` and ``rhs`` are cost-to-source estimates (cells); ``rhs(s) = min over neighbours s'
     of c(s, s') + g(s')``. :meth:`compute` expands locally inconsistent vertices in key order
-    until the target is consistent and no key below the target's remains. After the grid
-    changes, :meth:`update_nodes` repairs only the vertices whose moves changed.
+    until the target's cost is exact. After the grid changes, :meth:`update_nodes` repairs
+    only the vertices whose moves changed.
+
+    Open list: two heaps. Underconsistent vertices (``g < rhs``: a cost went up) are ordered
+    by the usual key ``[k1; k2] = [min(g, rhs) + h; min(g, rhs)]``; overconsistent ones
+    (``g > rhs``) by ``[k1; -k2]``, i.e. ties on ``k1`` go to the vertex nearer the target,
+    like A*'s tie-break towards larger g. The smaller ``k1`` is expanded next (an
+    underconsistent vertex first on a tie). The search stops when the target is consistent,
+    no underconsistent key is <= ``g(target)`` and no overconsistent key is < ``g(target)``
+    (each within :data:`_EPS`). That is enough for an exact ``g(target)`` and path: a wrong
+    (too high) ``g(target)`` needs an overconsistent vertex on the optimal path with
+    ``k1 <= g*(target) < g(target)``; a stale (too low) one is derived from an
+    underconsistent vertex with ``k1 <= g(target)`` or an overconsistent one with
+    ``k1 < g(target)`` (distinct path costs differ by far more than ``_EPS``). The classic
+    single key ``[k1; k2]`` with "stop when the top key >= the target's key" must instead
+    expand every vertex whose ``k1`` ties the optimum, from the source side first: on an open
+    grid with the octile heuristic that is a whole parallelogram of cells per search.
 
     Args:
         graph: the search graph; its cells may change between calls (see :meth:`update_nodes`).
@@ -155,8 +170,12 @@ class LPAStar:
         self.rhs = [INF] * n
         self._k1 = [0.0] * n
         self._k2 = [0.0] * n
-        self._open = [False] * n
-        self._heap: list[tuple[float, float, int]] = []
+        #: 0 consistent (not open), 1 open underconsistent, 2 open overconsistent.
+        self._cls = [0] * n
+        #: Underconsistent entries ``(k1, k2, node)`` and overconsistent ``(k1, -k2, node)``;
+        #: an entry is live when the node's class and stored key still match it.
+        self._under: list[tuple[float, float, int]] = []
+        self._over: list[tuple[float, float, int]] = []
         self.km = 0.0
         #: Total vertex expansions over every :meth:`compute` call.
         self.expansions = 0
@@ -164,20 +183,21 @@ class LPAStar:
         self.rhs[self.source] = 0.0
         self._update_vertex(self.source)
 
-    def _key_of(self, u: int) -> tuple[float, float]:
-        m = min(self.g[u], self.rhs[u])
-        xs, ys = self.graph.xs, self.graph.ys
-        return (m + self._rows[xs[u]][self._cols[ys[u]]] + self.km, m)
-
     def _update_vertex(self, u: int) -> None:
-        if self.g[u] != self.rhs[u]:
-            k1, k2 = self._key_of(u)
+        gu, ru = self.g[u], self.rhs[u]
+        if gu != ru:
+            m = gu if gu < ru else ru
+            k1 = m + self._rows[self.graph.xs[u]][self._cols[self.graph.ys[u]]] + self.km
             self._k1[u] = k1
-            self._k2[u] = k2
-            self._open[u] = True
-            heapq.heappush(self._heap, (k1, k2, u))
+            self._k2[u] = m
+            if gu < ru:
+                self._cls[u] = 1
+                heapq.heappush(self._under, (k1, m, u))
+            else:
+                self._cls[u] = 2
+                heapq.heappush(self._over, (k1, -m, u))
         else:
-            self._open[u] = False
+            self._cls[u] = 0
 
     def _recompute_rhs(self, u: int) -> None:
         g = self.g
@@ -188,15 +208,19 @@ class LPAStar:
                 best = x
         self.rhs[u] = best
 
+    def _live(self, e: tuple[float, float, int], c: int) -> bool:
+        u = e[2]
+        k2 = e[1] if c == 1 else -e[1]
+        return self._cls[u] == c and e[0] == self._k1[u] and k2 == self._k2[u]
+
     def _compact(self) -> None:
         """Drop stale heap entries once they dominate (a long-lived planner keeps adding)."""
-        heap = self._heap
-        if len(heap) <= max(self._compact_min, 2 * self.graph.size):
+        if len(self._under) + len(self._over) <= max(self._compact_min, 2 * self.graph.size):
             return
-        K1, K2, inopen = self._k1, self._k2, self._open
-        live = [e for e in heap if inopen[e[2]] and e[0] == K1[e[2]] and e[1] == K2[e[2]]]
-        heapq.heapify(live)
-        self._heap = live
+        self._under = [e for e in self._under if self._live(e, 1)]
+        self._over = [e for e in self._over if self._live(e, 2)]
+        heapq.heapify(self._under)
+        heapq.heapify(self._over)
 
     def update_nodes(self, nodes: list[int]) -> None:
         """Repair the vertices whose moves changed (as returned by ``GridGraph.set_cells``)."""
@@ -217,20 +241,25 @@ class LPAStar:
             return
         self.target = t
         self._rows, self._cols = self.graph.heuristic_tables(t)
-        live = {u for _, _, u in self._heap if self._open[u]}
-        heap = []
+        cls = self._cls
+        live = {u for _, _, u in self._under if cls[u]} | {u for _, _, u in self._over if cls[u]}
+        self._under, self._over = [], []
         for u in live:
-            k1, k2 = self._key_of(u)
-            self._k1[u] = k1
-            self._k2[u] = k2
-            heap.append((k1, k2, u))
-        heapq.heapify(heap)
-        self._heap = heap
+            self._update_vertex(u)
+
+    def replan(self, target: tuple[int, int], nodes: list[int]) -> list[tuple[int, int]] | None:
+        """Move the target, repair ``nodes``, search; the cells target -> source (None: no path)."""
+        self.set_target(target)
+        if nodes:
+            self.update_nodes(nodes)
+        self.compute()
+        return self.path_cells_to_source()
 
     def compute(self) -> int:
         """Expand inconsistent vertices until the target's cost is exact; returns expansions."""
         g, rhs = self.g, self.rhs
-        K1, K2, inopen, heap = self._k1, self._k2, self._open, self._heap
+        K1, K2, cls = self._k1, self._k2, self._cls
+        under, over = self._under, self._over
         rows, cols = self._rows, self._cols
         graph = self.graph
         xs, ys, moves, mask = graph.xs, graph.ys, graph.moves, graph.mask
@@ -238,34 +267,50 @@ class LPAStar:
         km = self.km
         t, src = self.target, self.source
         exp = 0
-        while heap:
-            k1, k2, u = heap[0]
-            if not inopen[u] or k1 != K1[u] or k2 != K2[u]:
-                pop(heap)  # stale entry (lazy deletion)
-                continue
-            gt, rt = g[t], rhs[t]
-            # Stop once the target is consistent and no smaller key is left. Keys that tie
-            # the target's k1 in exact arithmetic may differ by rounding (sums of 1 and
-            # sqrt(2) in another order), which also defeats the k2 tie-break in the heap
-            # order, so every entry within _EPS of the target's k1 is still processed:
-            # stopping early would be wrong, processing a near-tie costs only time.
-            if gt == rt and k1 > gt + km + _EPS:  # the target's key is [g + km; g] (h = 0)
+        while True:
+            # Drop stale entries (lazy deletion) until both tops are live.
+            while under:
+                e1, e2, w = under[0]
+                if cls[w] == 1 and e1 == K1[w] and e2 == K2[w]:
+                    break
+                pop(under)
+            while over:
+                e1, e2, w = over[0]
+                if cls[w] == 2 and e1 == K1[w] and -e2 == K2[w]:
+                    break
+                pop(over)
+            gt = g[t]
+            if (
+                gt == rhs[t]
+                and (not under or under[0][0] > gt + km + _EPS)
+                and (not over or over[0][0] >= gt + km - _EPS)
+            ):
+                break  # the target's key is [g + km; g] (h = 0); see the class docstring
+            if under and (not over or under[0][0] <= over[0][0] + _EPS):
+                k1, _, u = pop(under)
+                c = 1
+            elif over:
+                k1, _, u = pop(over)
+                c = 2
+            else:
                 break
-            pop(heap)
             gu, ru = g[u], rhs[u]
             mu = gu if gu < ru else ru
             n1 = mu + rows[xs[u]][cols[ys[u]]] + km
-            if k1 < n1 or (k1 == n1 and k2 < mu):
-                K1[u], K2[u] = n1, mu  # key grew (D* Lite: the robot moved): re-queue
-                push(heap, (n1, mu, u))
+            if k1 < n1:  # the key grew (D* Lite: the robot moved): re-queue
+                K1[u] = n1
+                if c == 1:
+                    push(under, (n1, mu, u))
+                else:
+                    push(over, (n1, -mu, u))
                 continue
             exp += 1
+            cls[u] = 0
             if gu > ru:  # overconsistent: settle g and relax the neighbours
                 g[u] = ru
-                inopen[u] = False
-                for off, c in moves[mask[u]]:
+                for off, cost in moves[mask[u]]:
                     v = u + off
-                    nv = ru + c
+                    nv = ru + cost
                     if nv < rhs[v]:
                         rhs[v] = nv
                         gv = g[v]
@@ -273,20 +318,24 @@ class LPAStar:
                             mv = gv if gv < nv else nv
                             a = mv + rows[xs[v]][cols[ys[v]]] + km
                             K1[v], K2[v] = a, mv
-                            inopen[v] = True
-                            push(heap, (a, mv, v))
+                            if gv < nv:
+                                cls[v] = 1
+                                push(under, (a, mv, v))
+                            else:
+                                cls[v] = 2
+                                push(over, (a, -mv, v))
                         else:
-                            inopen[v] = False
+                            cls[v] = 0
             else:  # underconsistent: forget g and repair every vertex that relied on it
                 g[u] = INF
                 around = moves[mask[u]]
                 for j in range(-1, len(around)):
                     if j < 0:
-                        v, c = u, 0.0
+                        v, cost = u, 0.0
                     else:
-                        off, c = around[j]
+                        off, cost = around[j]
                         v = u + off
-                    if v != src and (v == u or rhs[v] == c + gu):
+                    if v != src and (v == u or rhs[v] == cost + gu):
                         best = INF
                         for off2, c2 in moves[mask[v]]:
                             x = g[v + off2] + c2
@@ -298,10 +347,14 @@ class LPAStar:
                         mv = gv if gv < rv else rv
                         a = mv + rows[xs[v]][cols[ys[v]]] + km
                         K1[v], K2[v] = a, mv
-                        inopen[v] = True
-                        push(heap, (a, mv, v))
+                        if gv < rv:
+                            cls[v] = 1
+                            push(under, (a, mv, v))
+                        else:
+                            cls[v] = 2
+                            push(over, (a, -mv, v))
                     else:
-                        inopen[v] = False
+                        cls[v] = 0
         self.expansions += exp
         return exp
 

@@ -73,8 +73,13 @@ def test_unreachable_goal_is_reported(algorithm: str) -> None:
     assert r.status == "unreachable"
     assert r.final_plan is None
     _check_walk(truth, r.path, 8)
-    # It had to learn the whole box before giving up.
-    assert r.learned.blocked[5:10, 20:27].sum() == blocked[5:10, 20:27].sum()
+    # It gave up only once what it learned proves the box closed (the box's corner cells
+    # are not needed for that: no diagonal move squeezes past two blocked sides).
+    assert not astar(GridGraph(r.learned.blocked, 8), r.path[-1], (23, 7)).found
+    assert not (r.learned.blocked & ~blocked).any()
+    inner = blocked[5:10, 20:27].copy()
+    inner[[0, 0, -1, -1], [0, -1, 0, -1]] = False
+    assert (r.learned.blocked[5:10, 20:27] >= inner).all()
 
 
 def test_blocked_goal_is_unreachable() -> None:

@@ -58,7 +58,7 @@ def test_published_optima_match(
         # The path itself is legal and has the length reported.
         assert res.path[0] == s.start
         assert res.path[-1] == s.goal
-        assert math.isclose(GridGraph.path_length(res.path), res.length, rel_tol=1e-12)
+        assert math.isclose(GridGraph.path_cost(res.path), res.length, rel_tol=1e-12)
         for a, b in itertools.pairwise(res.path):
             assert max(abs(a[0] - b[0]), abs(a[1] - b[1])) == 1
             assert graph.is_free(b)

@@ -15,6 +15,7 @@ from hypothesis import strategies as st
 
 from hierplan.grid import (
     ALGORITHMS,
+    DIAG_COST,
     SQRT2,
     DStarLite,
     GridGraph,
@@ -129,7 +130,7 @@ def test_all_algorithms_agree(
             assert res.path[0] == s
             assert res.path[-1] == t
             assert _legal(g, res.path)
-            assert GridGraph.path_length(res.path) == pytest.approx(ref.length, rel=1e-12)
+            assert GridGraph.path_cost(res.path) == pytest.approx(ref.length, rel=1e-12)
 
 
 @BACKENDS
@@ -183,7 +184,7 @@ def test_incremental_repair_equals_fresh_astar(
             assert path[0] == robot
             assert path[-1] == goal
             assert _legal(g, path)
-            assert GridGraph.path_length(path) == pytest.approx(ref.length, rel=1e-12)
+            assert GridGraph.path_cost(path) == pytest.approx(ref.length, rel=1e-12)
 
 
 def test_stale_heap_entries_are_purged(monkeypatch: pytest.MonkeyPatch) -> None:
@@ -195,14 +196,42 @@ def test_stale_heap_entries_are_purged(monkeypatch: pytest.MonkeyPatch) -> None:
     for k in range(200):  # re-key one vertex many times: 199 stale entries pile up
         dsl.rhs[u] = 100.0 - k
         dsl._update_vertex(u)
-    assert len(dsl._heap) > 2 * g.size
+    assert len(dsl._under) + len(dsl._over) > 2 * g.size
     monkeypatch.setattr(DStarLite, "_compact_min", 0)
     dsl.rhs[u] = dsl.g[u]
     dsl._update_vertex(u)
     dsl.update_nodes([])
-    assert len(dsl._heap) <= 2 * g.size
-    assert all(dsl._open[e[2]] for e in dsl._heap)
+    assert len(dsl._under) + len(dsl._over) <= 2 * g.size
+    assert all(dsl._cls[e[2]] == 1 for e in dsl._under)
+    assert all(dsl._cls[e[2]] == 2 for e in dsl._over)
     dsl._recompute_rhs(u)
     dsl._update_vertex(u)
     dsl.compute()
     assert dsl.cost == pytest.approx(astar(g, (0, 0), (5, 5)).length)
+
+
+@BACKENDS
+@pytest.mark.parametrize("algorithm", ALGORITHMS)
+def test_ties_go_towards_the_target_on_an_open_grid(algorithm: str, backend: str) -> None:
+    """On an empty grid every search expands little more than the path itself.
+
+    Thousands of cells tie on f between (0, 0) and (59, 20). A* breaks ties towards the goal,
+    LPA*/D* Lite (overconsistent open list ordered by [k1; -k2]) towards the target, and exact
+    path costs (DIAG_COST) keep the tied keys exactly equal so the tie-breaks work. With the
+    classic single [k1; k2] open list LPA*/D* Lite expanded 1,048 cells here.
+    """
+    g = GridGraph(np.zeros((40, 70), bool), connectivity=8)
+    res = shortest_path(g, (0, 0), (59, 20), algorithm, backend)
+    assert res.length == 39 + 20 * DIAG_COST
+    assert res.expansions <= 61
+
+
+def test_diagonal_cost_sums_are_exact() -> None:
+    """DIAG_COST is sqrt(2) rounded up to a dyadic rational: sums do not depend on order."""
+    assert 0 < DIAG_COST - SQRT2 < 2e-11
+    costs = [1.0, DIAG_COST] * 500
+    rng = np.random.default_rng(0)
+    total = sum(costs)
+    for _ in range(5):
+        rng.shuffle(costs)
+        assert sum(costs) == total == 500 + 500 * DIAG_COST

@@ -12,9 +12,12 @@
  *   - A*: open list ordered by (f, h, node); the goal is not counted as an expansion; a
  *     strictly smaller g for a closed node (possible only by rounding) updates g and the
  *     parent but does not reopen the node (the Python version pushes an entry it then skips).
- *   - LPA* / D* Lite: open list ordered by (k1, k2, node); stop when the target is consistent
- *     and the smallest k1 exceeds g(target) + km + 1e-7 (keys that tie in exact arithmetic may
- *     differ by rounding; see search.py); a vertex whose key grew (the robot moved) is re-keyed.
+ *   - LPA* / D* Lite: two open lists, underconsistent vertices ordered by (k1, k2, node) and
+ *     overconsistent ones by (k1, -k2, node); the smaller k1 of the two tops goes first (the
+ *     underconsistent one when within 1e-7); stop when the target is consistent, no
+ *     underconsistent k1 is <= g(target) + km + 1e-7 and no overconsistent k1 is below
+ *     g(target) + km - 1e-7 (see search.py's LPAStar); a vertex whose key grew (the robot
+ *     moved) is re-keyed.
  * The Python versions use heapq with lazy deletion; here the open lists are indexed binary
  * heaps (pos[n] = slot or -1) with in-place key updates and removals. Both always process the
  * smallest live (key, node), so the order of expansions is the same.
@@ -23,7 +26,7 @@
 #include <math.h>
 #include <stdint.h>
 
-#define GS_ABI_VERSION 2
+#define GS_ABI_VERSION 3
 #define GS_EPS 1e-7
 
 typedef struct {
@@ -42,12 +45,14 @@ typedef struct {
     double *rhs;            /* [n] */
     double *k1;             /* [n] first key part of open vertices */
     double *k2;             /* [n] second key part */
-    int32_t *heap;          /* [n] node per heap slot */
-    int32_t *pos;           /* [n] heap slot per node, -1 when not open */
-    int32_t heap_len;
+    int32_t *heap_u;        /* [n] underconsistent open vertices, ordered by (k1, k2, node) */
+    int32_t *heap_o;        /* [n] overconsistent open vertices, ordered by (k1, -k2, node) */
+    int32_t *pos;           /* [n] slot in the heap of its class, -1 when not open */
+    uint8_t *cls;           /* [n] 0 not open, 1 underconsistent, 2 overconsistent */
+    int32_t len_u;
+    int32_t len_o;
     int32_t source;
     int32_t target;
-    int32_t _pad;
     double km;              /* D* Lite key modifier (0 for LPA*) */
     int64_t expansions;     /* total over every compute */
 } gs_lpa;
@@ -69,6 +74,7 @@ typedef struct {
     int32_t *heap;
     int32_t *pos;
     int32_t len;
+    int32_t desc;      /* 1: the secondary key orders descending */
 } iheap;
 
 static inline int less(const iheap *H, int32_t u, int32_t v) {
@@ -76,6 +82,11 @@ static inline int less(const iheap *H, int32_t u, int32_t v) {
     if (au < av) return 1;
     if (au > av) return 0;
     double bu = H->b[u], bv = H->b[v];
+    if (H->desc) {
+        double tmp = bu;
+        bu = bv;
+        bv = tmp;
+    }
     if (bu < bv) return 1;
     if (bu > bv) return 0;
     return u < v;
@@ -298,8 +309,13 @@ int gs_astar(const gs_graph *G, gs_astar_scratch *S, int32_t s, int32_t t, int32
 
 /* ---------------------------------------------------------------- LPA* / D* Lite -------- */
 
-static inline iheap lpa_heap(gs_lpa *L) {
-    iheap H = {L->k1, L->k2, L->heap, L->pos, L->heap_len};
+static inline iheap lpa_under(gs_lpa *L) {
+    iheap H = {L->k1, L->k2, L->heap_u, L->pos, L->len_u, 0};
+    return H;
+}
+
+static inline iheap lpa_over(gs_lpa *L) {
+    iheap H = {L->k1, L->k2, L->heap_o, L->pos, L->len_o, 1};
     return H;
 }
 
@@ -314,70 +330,101 @@ static inline double min_succ(const gs_graph *G, const double *g, int32_t v) {
     return best;
 }
 
-/* Open v with its current key when inconsistent, else close it. */
-static inline void update_vertex(const gs_graph *G, gs_lpa *L, iheap *H, int32_t v, int32_t tx,
-                                 int32_t ty) {
+/*
+ * Open v with its current key in the heap of its class (1: underconsistent, 2:
+ * overconsistent) when inconsistent, else close it. H[1], H[2] are the two heaps.
+ */
+static inline void update_vertex(const gs_graph *G, gs_lpa *L, iheap *H[3], int32_t v,
+                                 int32_t tx, int32_t ty) {
     double gv = L->g[v], rv = L->rhs[v];
+    uint8_t old = L->cls[v];
     if (gv != rv) {
         double mv = gv < rv ? gv : rv;
+        uint8_t c = gv < rv ? 1 : 2;
+        if (old && old != c) heap_remove(H[old], v);
         L->k1[v] = mv + heur(G, v, tx, ty) + L->km;
         L->k2[v] = mv;
-        heap_put(H, v);
-    } else {
-        heap_remove(H, v);
+        L->cls[v] = c;
+        heap_put(H[c], v);
+    } else if (old) {
+        heap_remove(H[old], v);
+        L->cls[v] = 0;
     }
 }
 
 /* Repair the given vertices (moves changed): rhs recomputed except at the source, re-keyed. */
 void gs_lpa_update_nodes(const gs_graph *G, gs_lpa *L, const int32_t *nodes, int32_t count) {
-    iheap H = lpa_heap(L);
+    iheap U = lpa_under(L), O = lpa_over(L);
+    iheap *H[3] = {0, &U, &O};
     const int32_t tx = L->target % G->stride, ty = L->target / G->stride;
     for (int32_t i = 0; i < count; i++) {
         int32_t u = nodes[i];
         if (u != L->source) L->rhs[u] = min_succ(G, L->g, u);
-        update_vertex(G, L, &H, u, tx, ty);
+        update_vertex(G, L, H, u, tx, ty);
     }
-    L->heap_len = H.len;
+    L->len_u = U.len;
+    L->len_o = O.len;
 }
 
-/* Recompute the key of every open vertex for the current target and km; rebuild the heap. */
-void gs_lpa_rekey(const gs_graph *G, gs_lpa *L) {
-    iheap H = lpa_heap(L);
+static void rekey_heap(const gs_graph *G, gs_lpa *L, iheap *H) {
     const int32_t tx = L->target % G->stride, ty = L->target / G->stride;
-    for (int32_t i = 0; i < H.len; i++) {
-        int32_t u = H.heap[i];
+    for (int32_t i = 0; i < H->len; i++) {
+        int32_t u = H->heap[i];
         double gu = L->g[u], ru = L->rhs[u];
         double mu = gu < ru ? gu : ru;
         L->k1[u] = mu + heur(G, u, tx, ty) + L->km;
         L->k2[u] = mu;
     }
-    heapify(&H);
+    heapify(H);
 }
 
-/* Expand inconsistent vertices until the target's cost is exact; returns the expansions. */
+/* Recompute the key of every open vertex for the current target and km; rebuild the heaps. */
+void gs_lpa_rekey(const gs_graph *G, gs_lpa *L) {
+    iheap U = lpa_under(L), O = lpa_over(L);
+    rekey_heap(G, L, &U);
+    rekey_heap(G, L, &O);
+}
+
+/*
+ * Expand inconsistent vertices until the target's cost is exact; returns the expansions.
+ * Stop when the target is consistent, no underconsistent key is <= g(t) + km (+ eps) and no
+ * overconsistent key is < g(t) + km (- eps); pick the smaller k1 of the two heap tops, the
+ * underconsistent one on a tie (see search.py's LPAStar for why this is exact).
+ */
 int64_t gs_lpa_compute(const gs_graph *G, gs_lpa *L) {
-    iheap H = lpa_heap(L);
-    double *g = L->g, *rhs = L->rhs, *K1 = L->k1, *K2 = L->k2;
+    iheap U = lpa_under(L), O = lpa_over(L);
+    iheap *H[3] = {0, &U, &O};
+    double *g = L->g, *rhs = L->rhs, *K1 = L->k1;
+    uint8_t *cls = L->cls;
     const int32_t t = L->target, src = L->source, nd = G->nd;
     const int32_t tx = t % G->stride, ty = t / G->stride;
     const double km = L->km;
     int64_t exp = 0;
-    while (H.len > 0) {
-        int32_t u = H.heap[0];
-        double k1 = K1[u], k2 = K2[u];
-        double gt = g[t], rt = rhs[t];
-        if (gt == rt && k1 > gt + km + GS_EPS) break;
+    for (;;) {
+        double gt = g[t];
+        if (gt == rhs[t] && (U.len == 0 || K1[U.heap[0]] > gt + km + GS_EPS) &&
+            (O.len == 0 || K1[O.heap[0]] >= gt + km - GS_EPS))
+            break;
+        iheap *P;
+        if (U.len > 0 && (O.len == 0 || K1[U.heap[0]] <= K1[O.heap[0]] + GS_EPS))
+            P = &U;
+        else if (O.len > 0)
+            P = &O;
+        else
+            break;
+        int32_t u = P->heap[0];
+        double k1 = K1[u];
         double gu = g[u], ru = rhs[u];
         double mu = gu < ru ? gu : ru;
         double n1 = mu + heur(G, u, tx, ty) + km;
-        if (k1 < n1 || (k1 == n1 && k2 < mu)) {
+        if (k1 < n1) {
             K1[u] = n1; /* the key grew (D* Lite: the robot moved): re-queue */
-            K2[u] = mu;
-            sift_down(&H, 0);
+            sift_down(P, 0);
             continue;
         }
         exp++;
-        heap_remove(&H, u);
+        heap_remove(P, u);
+        cls[u] = 0;
         unsigned m = G->mask[u];
         if (gu > ru) { /* overconsistent: settle g and relax the neighbours */
             g[u] = ru;
@@ -387,15 +434,7 @@ int64_t gs_lpa_compute(const gs_graph *G, gs_lpa *L) {
                 double nv = ru + G->cost[k];
                 if (nv < rhs[v]) {
                     rhs[v] = nv;
-                    double gv = g[v];
-                    if (gv != nv) {
-                        double mv = gv < nv ? gv : nv;
-                        K1[v] = mv + heur(G, v, tx, ty) + km;
-                        K2[v] = mv;
-                        heap_put(&H, v);
-                    } else {
-                        heap_remove(&H, v);
-                    }
+                    update_vertex(G, L, H, v, tx, ty);
                 }
             }
         } else { /* underconsistent: forget g and repair every vertex that relied on it */
@@ -412,19 +451,12 @@ int64_t gs_lpa_compute(const gs_graph *G, gs_lpa *L) {
                     c = G->cost[k];
                 }
                 if (v != src && (v == u || rhs[v] == c + gu)) rhs[v] = min_succ(G, g, v);
-                double gv = g[v], rv = rhs[v];
-                if (gv != rv) {
-                    double mv = gv < rv ? gv : rv;
-                    K1[v] = mv + heur(G, v, tx, ty) + km;
-                    K2[v] = mv;
-                    heap_put(&H, v);
-                } else {
-                    heap_remove(&H, v);
-                }
+                update_vertex(G, L, H, v, tx, ty);
             }
         }
     }
-    L->heap_len = H.len;
+    L->len_u = U.len;
+    L->len_o = O.len;
     L->expansions += exp;
     return exp;
 }
