@@ -10,7 +10,7 @@ cells (1 straight, sqrt(2) diagonal) unless a :class:`GridFrame` converts them t
 from __future__ import annotations
 
 from hierplan.grid.errors import GridError, GridQueryError, MapFormatError, ScenarioFormatError
-from hierplan.grid.explore import ExplorationResult, Explorer, LearnedMap, explore
+from hierplan.grid.explore import REPLAN_POLICIES, ExplorationResult, Explorer, LearnedMap, explore
 from hierplan.grid.graph import DIAG_COST, HEURISTICS, SQRT2, GridGraph
 from hierplan.grid.movingai import (
     Scenario,
@@ -47,6 +47,7 @@ __all__ = [
     "BACKENDS",
     "DIAG_COST",
     "HEURISTICS",
+    "REPLAN_POLICIES",
     "SQRT2",
     "DStarLite",
     "ExplorationResult",

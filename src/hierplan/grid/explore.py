@@ -3,14 +3,27 @@
 The robot starts knowing nothing and assumes every unknown cell is free (the free-space
 assumption). At every step it senses each cell within ``sensor_horizon`` cells in x and in y
 (a square of side ``2k + 1``), records newly seen obstacles in its learned map, replans when
-the learned map changed, and moves one cell along the plan. Because the sensed square always
+that may have changed the optimal path (below), and moves one cell along the plan. Because the sensed square always
 contains the robot's 8 neighbours, the next cell is known to be free when it is entered.
 
-Replanning policy (the same for every algorithm, so their costs compare): a search runs at the
-start and after every step whose sensing changed the learned map. ``astar`` searches from
-scratch each time; ``lpastar`` and ``dstar-lite`` search from the goal towards the robot and
-repair only what changed (LPA* re-keys its open list when the robot has moved, D* Lite adds
-``h`` to its key modifier instead).
+Replanning policy (:data:`REPLAN_POLICIES`, the same for every algorithm, so their costs
+compare):
+
+* ``"invalidated"`` (default): search at the start, and again only when the current plan is no
+  longer known to be optimal: a newly sensed obstacle makes one of the plan's remaining moves
+  illegal, a cell is found free again (costs may drop), or the robot left the plan. Under the
+  free-space assumption the learned map only ever *adds* obstacles, so a plan whose moves are
+  all still legal keeps its cost while every other path can only get longer: it is still
+  optimal, and searching again would return an equally short path. This is the usual
+  repeated-A* baseline (the robot follows its path until it is blocked), and the strongest
+  honest one: A* is not made to search when nothing it needs has changed. The incremental
+  searches collect the changed cells meanwhile and repair them all at the next search.
+* ``"changed"``: search after every step whose sensing changed the learned map anywhere (the
+  D* Lite paper's main loop), whether or not the plan was affected.
+
+``astar`` searches from scratch (forward, robot to goal) each time; ``lpastar`` and
+``dstar-lite`` search from the goal towards the robot and repair only what changed (LPA*
+re-keys its open list when the robot has moved, D* Lite adds ``h`` to its key modifier).
 """
 
 from __future__ import annotations
@@ -32,7 +45,10 @@ from hierplan.grid.search import (
     resolve_backend,
 )
 
-__all__ = ["ExplorationResult", "Explorer", "LearnedMap", "explore"]
+__all__ = ["REPLAN_POLICIES", "ExplorationResult", "Explorer", "LearnedMap", "explore"]
+
+#: When a traverse searches again (see the module docstring).
+REPLAN_POLICIES = ("invalidated", "changed")
 
 
 @dataclass
@@ -74,6 +90,8 @@ class ExplorationResult:
     final_plan: list[tuple[int, int]] | None = None
     #: The search backend that ran: "native" or "python".
     backend: str = "python"
+    #: The replanning policy (see :data:`REPLAN_POLICIES`).
+    replan: str = "invalidated"
 
     @property
     def length(self) -> float:
@@ -96,10 +114,12 @@ class Explorer:
         heuristic: heuristic name (default octile for 8, manhattan for 4).
         learned: start from this learned map (kept and updated in place) instead of nothing.
         backend: "auto" (native C kernels when they load), "native" or "python".
+        replan: "invalidated" (search only when the plan is no longer known to be optimal)
+            or "changed" (after every change of the learned map); see the module docstring.
 
     Raises:
-        GridQueryError: bad algorithm, backend, connectivity, heuristic or a cell outside
-            the grid.
+        GridQueryError: bad algorithm, backend, connectivity, heuristic, replanning policy or
+            a cell outside the grid.
         GridError: ``backend="native"`` and the native library is missing.
     """
 
@@ -115,7 +135,13 @@ class Explorer:
         heuristic: str | None = None,
         learned: LearnedMap | None = None,
         backend: str = "auto",
+        replan: str = "invalidated",
     ) -> None:
+        if replan not in REPLAN_POLICIES:
+            raise GridQueryError(
+                f"unknown replanning policy {replan!r} (choose from {', '.join(REPLAN_POLICIES)})"
+            )
+        self.replan = replan
         if algorithm not in ALGORITHMS:
             raise GridQueryError(
                 f"unknown algorithm {algorithm!r} (choose from {', '.join(ALGORITHMS)})"
@@ -148,6 +174,9 @@ class Explorer:
         self.searches = 0
         self.plan_time_s = 0.0
         self._plan: list[tuple[int, int]] | None = None
+        #: Node of each plan cell -> its index in the plan (for the invalidation test).
+        self._plan_index: dict[int, int] = {}
+        self._plan_nodes: list[int] = []
         self._plan_pos = 0
         self._dirty = True
 
@@ -182,11 +211,34 @@ class Explorer:
         ]
         mine[diff] = window[diff]
         if newly_blocked:
-            self._pending.extend(self.graph.set_cells(newly_blocked, blocked=True))
+            changed = self.graph.set_cells(newly_blocked, blocked=True)
+            self._pending.extend(changed)
+            if self.replan == "changed" or self._breaks_plan(changed):
+                self._dirty = True
         if newly_free:
             self._pending.extend(self.graph.set_cells(newly_free, blocked=False))
-        self._dirty = True
+            self._dirty = True  # a cost may have dropped: the plan may no longer be optimal
         return len(rows)
+
+    def _breaks_plan(self, changed: list[int]) -> bool:
+        """Whether a remaining move of the plan starts at a node in ``changed`` and is illegal now.
+
+        A move whose legality changed has both end nodes among ``changed`` (see
+        ``GridGraph.set_cells``), so testing the move that leaves each changed plan node is
+        enough.
+        """
+        if self._plan is None:
+            return True
+        index, nodes, pos = self._plan_index, self._plan_nodes, self._plan_pos
+        graph = self.graph
+        for n in changed:
+            i = index.get(n)
+            if i is None or i < pos or i + 1 >= len(nodes):
+                continue
+            k = graph.offsets.index(nodes[i + 1] - n)
+            if not (graph.mask[n] >> k) & 1:
+                return True
+        return False
 
     def move_to(self, cell: tuple[int, int]) -> None:
         """The robot is now at ``cell`` (a neighbour along the plan, or anywhere)."""
@@ -229,6 +281,10 @@ class Explorer:
         self._plan = path
         self._plan_pos = 0
         self._dirty = False
+        if path is not None and self.replan == "invalidated":
+            # Bookkeeping of the replanning policy, the same for every algorithm (untimed).
+            self._plan_nodes = [self.graph.node(c) for c in path]
+            self._plan_index = {n: i for i, n in enumerate(self._plan_nodes)}
         return path
 
 
@@ -243,6 +299,7 @@ def explore(
     heuristic: str | None = None,
     max_steps: int | None = None,
     backend: str = "auto",
+    replan: str = "invalidated",
 ) -> ExplorationResult:
     """Drive a robot from ``start`` to ``goal`` (cells) through ``truth``, unknown at first.
 
@@ -255,6 +312,7 @@ def explore(
         heuristic: heuristic name, default octile (8) or manhattan (4).
         max_steps: stop with status "step_limit" after this many moves (default: 4 x cells).
         backend: "auto" (native C kernels when they load), "native" or "python".
+        replan: "invalidated" (default) or "changed"; see :data:`REPLAN_POLICIES`.
 
     Raises:
         GridQueryError: start blocked or outside, goal outside, horizon < 1, bad options.
@@ -279,6 +337,7 @@ def explore(
         algorithm=algorithm,
         heuristic=heuristic,
         backend=backend,
+        replan=replan,
     )
     tb = truth.blocked
     ex.sense(tb, s, k)
@@ -320,4 +379,5 @@ def explore(
         first_plan=first,
         final_plan=plan,
         backend=ex.backend,
+        replan=replan,
     )

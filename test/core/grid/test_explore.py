@@ -128,3 +128,23 @@ def test_walk_is_legal_and_status_is_right(
     _check_walk(truth, r.path, connectivity)
     reachable = astar(GridGraph(truth, connectivity), s, t).found
     assert r.status == ("reached" if reachable else "unreachable")
+
+
+@pytest.mark.parametrize("algorithm", ALGORITHMS)
+def test_replanning_policies(algorithm: str) -> None:
+    """"invalidated" searches again only when the plan is blocked; "changed" at every change."""
+    blocked = np.zeros((6, 40), bool)
+    blocked[4, 20] = True  # seen on the way, never on the straight plan along row 0
+    blocked[0:2, 30] = True  # blocks the plan: a detour through row 2
+    truth = OccupancyGrid(blocked)
+    lazy = explore(truth, (0, 0), (39, 0), sensor_horizon=4, algorithm=algorithm)
+    eager = explore(truth, (0, 0), (39, 0), sensor_horizon=4, algorithm=algorithm,
+                    replan="changed")  # fmt: skip
+    assert lazy.status == eager.status == "reached"
+    assert (lazy.replan, eager.replan) == ("invalidated", "changed")
+    assert lazy.replans == 1  # only the wall at x = 30 forces a new plan
+    assert eager.replans == 2  # the off-path cell at (20, 4) triggers one more search
+    assert lazy.length == pytest.approx(eager.length)
+    _check_walk(truth, lazy.path, 8)
+    with pytest.raises(GridQueryError, match="unknown replanning policy"):
+        explore(truth, (0, 0), (39, 0), replan="sometimes")
