@@ -132,7 +132,7 @@ def test_walk_is_legal_and_status_is_right(
 
 @pytest.mark.parametrize("algorithm", ALGORITHMS)
 def test_replanning_policies(algorithm: str) -> None:
-    """"invalidated" searches again only when the plan is blocked; "changed" at every change."""
+    """Policy "invalidated" searches again only when the plan is blocked, "changed" at every change."""
     blocked = np.zeros((6, 40), bool)
     blocked[4, 20] = True  # seen on the way, never on the straight plan along row 0
     blocked[0:2, 30] = True  # blocks the plan: a detour through row 2
