@@ -66,6 +66,20 @@ else
   step "native grid kernels up to date"
 fi
 
+CURRENT="planning-native"
+# hierplan.planning's native kernels (inflated feasible sets, funnel search; ctypes; the Python
+# versions are the fallback). Same rules as the grid kernels above.
+PLAN_C="src/hierplan/planning/_native/planning.c"
+PLAN_SO="src/hierplan/planning/_native/libplanning.so"
+if [ ! -f "$PLAN_SO" ] || [ "$PLAN_C" -nt "$PLAN_SO" ]; then
+  step "compiling $PLAN_SO"
+  command -v cc >/dev/null || fail "no C compiler (cc) for $PLAN_C"
+  cc -std=c99 -O2 -Wall -shared -fPIC -o "$PLAN_SO.tmp.$$" "$PLAN_C" -lm || fail "cc $PLAN_C"
+  mv -f "$PLAN_SO.tmp.$$" "$PLAN_SO"
+else
+  step "native planning kernels up to date"
+fi
+
 CURRENT="cmake-paths"
 PYINC="$("$VENV/bin/python" -c 'import sysconfig; print(sysconfig.get_paths()["include"])')"
 NPINC="$("$VENV/bin/python" -c 'import numpy; print(numpy.get_include())')"

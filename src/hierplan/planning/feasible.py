@@ -26,6 +26,7 @@ import shapely
 from numpy.typing import ArrayLike, NDArray
 
 from hierplan.geometry import ConvexPolygon
+from hierplan.planning import native
 from hierplan.planning.errors import PathOutsideFreeSpaceError, PlanningError
 from hierplan.planning.triangulation import Triangulation, triangulate
 
@@ -239,7 +240,7 @@ def feasible_sets_for_channel(
     return _to_polygons([s.hull for s in sets])
 
 
-def _to_polygons(hulls: list[list[Point]]) -> list[ConvexPolygon]:
+def _to_polygons(hulls: Sequence[Sequence[Point]] | Sequence[FloatArray]) -> list[ConvexPolygon]:
     """Convex polygons from ccw hulls (already convex, collinear points dropped), in one batch.
 
     Building each through :meth:`ConvexPolygon.from_vertices` would re-validate what the hull
@@ -250,7 +251,7 @@ def _to_polygons(hulls: list[list[Point]]) -> list[ConvexPolygon]:
     sizes = [len(h) for h in hulls]
     if min(sizes) < 3:
         raise PlanningError("a feasible set degenerated to fewer than 3 vertices")
-    V = np.array([p for h in hulls for p in h], dtype=np.float64)
+    V = np.vstack([np.asarray(h, dtype=np.float64).reshape(-1, 2) for h in hulls])
     idx = np.arange(V.shape[0])
     starts = np.repeat(np.cumsum([0, *sizes[:-1]]), sizes)
     nxt = np.where(idx + 1 == starts + np.repeat(sizes, sizes), starts, idx + 1)
@@ -676,6 +677,7 @@ def feasible_sets_inflated(
     tol: float = 1e-9,
     split_gap: float = 0.03,
     min_width: float = 0.05,
+    backend: str = "auto",
 ) -> list[ConvexPolygon]:
     """One large convex feasible set per segment of the ``waypoints`` polyline (start to goal).
 
@@ -692,16 +694,30 @@ def feasible_sets_inflated(
     share the point between their segments; their overlap must have at least ``min_overlap``
     m^2 or the construction is refused.
 
+    ``backend``: ``"native"`` (the C kernel of :mod:`hierplan.planning.native`, the same
+    construction decision for decision), ``"python"``, or ``"auto"`` (native when it loads).
+
     Raises:
         PlanningError: fewer than 2 waypoints, a segment entering a grown obstacle, a
-            degenerate set, or two consecutive sets overlapping by less than ``min_overlap``.
+            degenerate set, two consecutive sets overlapping by less than ``min_overlap``, an
+            unknown backend, or ``backend="native"`` without the built library.
     """
+    if backend not in ("auto", "native", "python"):
+        raise PlanningError(f"unknown backend {backend!r} (have: auto, native, python)")
     wp = np.asarray(waypoints, dtype=np.float64).reshape(-1, 2)
     if wp.shape[0] >= 2:
         d = np.hypot(*np.diff(wp, axis=0).T)
         wp = wp[np.concatenate([[True], d > 0.0])]
     if wp.shape[0] < 2:
         raise PlanningError("inflated feasible sets need a path of at least 2 distinct points")
+    if backend == "native" or (backend == "auto" and native.available()):
+        V, off = native.grown_arrays(
+            [np.asarray(g, dtype=np.float64).reshape(-1, 2) for g in grown]
+        )
+        arrays = native.inflated_sets(
+            wp, shrunk_field, V, off, min_overlap, tol, split_gap, min_width
+        )
+        return _to_polygons(arrays)
     x0, y0, x1, y1 = shrunk_field
     box = np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]], dtype=np.float64)
     # The grown obstacles come ccw and convex (repeated vertices are harmless below).

@@ -23,6 +23,7 @@ import shapely
 from numpy.typing import NDArray
 
 from hierplan.geometry import ConvexPolygon
+from hierplan.planning import native
 from hierplan.planning.cspace import DEFAULT_TOLERANCE, CSpace, build_cspace
 from hierplan.planning.errors import PlanningError
 from hierplan.planning.feasible import feasible_sets_for_channel, feasible_sets_inflated
@@ -64,7 +65,10 @@ class GlobalPlan:
         feasible_sets: convex sets from the start's to the goal's; consecutive ones overlap with
             positive area.
         path_length: length of the waypoint polyline (0 unless ok).
-        timing_ms: per stage: cspace, triangulation, search, feasible_sets, total.
+        timing_ms: wall-clock time per stage: cspace, triangulation, search, feasible_sets,
+            total.
+        cpu_ms: the same stages in CPU time of the planning thread (what the planner costs
+            without other processes competing for the cores; not part of the JSON output).
         channel: triangle indices (into ``triangulation``) from start to goal.
         cspace: the configuration space (grown obstacles, free region), when built.
         triangulation: the free-space triangulation, when built.
@@ -78,6 +82,7 @@ class GlobalPlan:
     feasible_sets: list[ConvexPolygon] = field(default_factory=list)
     path_length: float = 0.0
     timing_ms: dict[str, float] = field(default_factory=lambda: dict.fromkeys(_STAGES, 0.0))
+    cpu_ms: dict[str, float] = field(default_factory=lambda: dict.fromkeys(_STAGES, 0.0))
     channel: list[int] = field(default_factory=list)
     cspace: CSpace | None = None
     triangulation: Triangulation | None = None
@@ -223,11 +228,21 @@ def plan_known(
             f"unknown feasible-set method {sets!r} (have: {', '.join(SET_METHODS)})"
         )
     timing = dict.fromkeys(_STAGES, 0.0)
+    cpu = dict.fromkeys(_STAGES, 0.0)
     t0 = time.perf_counter()
+    c0 = time.thread_time()
+    marks = [(t0, c0)]
+
+    def stage(name: str) -> None:
+        t, c = time.perf_counter(), time.thread_time()
+        timing[name] = 1e3 * (t - marks[-1][0])
+        cpu[name] = 1e3 * (c - marks[-1][1])
+        marks.append((t, c))
 
     def done(status: str, message: str, **kw: Any) -> GlobalPlan:
         timing["total"] = 1e3 * (time.perf_counter() - t0)
-        return GlobalPlan(status, message, method, timing_ms=timing, **kw)
+        cpu["total"] = 1e3 * (time.thread_time() - c0)
+        return GlobalPlan(status, message, method, timing_ms=timing, cpu_ms=cpu, **kw)
 
     start = (float(world.start[0]), float(world.start[1]))
     goal = (float(world.goal[0]), float(world.goal[1]))
@@ -250,21 +265,21 @@ def plan_known(
         )
     except PlanningError as exc:
         return done(STATUS_INVALID_WORLD, str(exc))
-    t1 = time.perf_counter()
-    timing["cspace"] = 1e3 * (t1 - t0)
+    stage("cspace")
     ids = world.obstacle_ids
     # The exact disc test above passed, but the polygonal approximation is a little larger.
     for label, p in (("start", start), ("goal", goal)):
         if not bool(shapely.intersects_xy(cs.free, *p)):
             return done(STATUS_INVALID_WORLD, _describe_blockers(cs, label, p, ids), cspace=cs)
     try:
-        tri = cached[1] if cached is not None else triangulate(cs.free)
-        _ = tri.as_lists  # the list views the search and Algorithm A use: part of this stage
+        tri = cached[1] if cached is not None else triangulate(cs.free, validate=False)
+        # The views the search uses, part of this stage (and cached with the mesh): the native
+        # kernels' arrays, or the plain lists the Python search loops over.
+        _ = tri.native_arrays if native.available() else tri.as_lists
     except PlanningError as exc:
         return done(STATUS_INVALID_WORLD, f"triangulation failed: {exc}", cspace=cs)
     _cache_put(key, cs, tri)
-    t2 = time.perf_counter()
-    timing["triangulation"] = 1e3 * (t2 - t1)
+    stage("triangulation")
     ts, tg = tri.locate(start), tri.locate(goal)
     if ts < 0 or tg < 0:
         label, p = ("start", start) if ts < 0 else ("goal", goal)
@@ -279,8 +294,7 @@ def plan_known(
         if method == "funnel"
         else search_centroid(tri, start, goal, ts, tg)
     )
-    t3 = time.perf_counter()
-    timing["search"] = 1e3 * (t3 - t2)
+    stage("search")
     if res is None:
         return done(
             STATUS_UNREACHABLE,
@@ -303,7 +317,7 @@ def plan_known(
             found = feasible_sets_for_channel(tri, res.channel, grow=grow_sets)
         except PlanningError as exc:
             return done(STATUS_INVALID_WORLD, f"feasible sets failed: {exc}", cspace=cs)
-    timing["feasible_sets"] = 1e3 * (time.perf_counter() - t3)
+    stage("feasible_sets")
     return done(
         STATUS_OK,
         "",

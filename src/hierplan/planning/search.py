@@ -26,6 +26,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from hierplan.planning import native
+from hierplan.planning.errors import PlanningError
 from hierplan.planning.triangulation import Triangulation
 
 __all__ = [
@@ -243,6 +245,7 @@ def search_funnel(
     certify: bool | None = None,
     max_goal_evaluations: int = 64,
     heuristic_weight: float = 1.2,
+    backend: str = "auto",
 ) -> SearchResult | None:
     """Triangulation A* plus the funnel algorithm (see the module docstring).
 
@@ -270,12 +273,28 @@ def search_funnel(
 
     ``max_goal_evaluations`` caps how many goal-reaching channels are string-pulled. Returns
     ``None`` when the goal triangle is unreachable.
+
+    ``backend``: ``"native"`` (the C kernel of :mod:`hierplan.planning.native`, the same search
+    decision for decision), ``"python"``, or ``"auto"`` (native when it loads).
+
+    Raises:
+        PlanningError: an unknown backend, or ``"native"`` without the built library.
     """
+    if backend not in ("auto", "native", "python"):
+        raise PlanningError(f"unknown backend {backend!r} (have: auto, native, python)")
     if t_start == t_goal:
         wp = np.array([start, goal], dtype=np.float64)
         return SearchResult([t_start], wp, polyline_length(wp), 1)
     if certify is None:
         certify = len(tri) <= CERTIFY_MAX_TRIANGLES
+    if backend == "native" or (backend == "auto" and native.available()):
+        P, N = tri.native_arrays
+        found = native.search_funnel(
+            P, N, start, goal, t_start, t_goal, certify, max_goal_evaluations, heuristic_weight
+        )
+        if found is None:
+            return None
+        return SearchResult(*found)
     sx, sy = start
     gx, gy = goal
     ds = _edge_distances(tri, np.asarray(start, dtype=np.float64)).tolist() if certify else None

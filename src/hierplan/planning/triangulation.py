@@ -83,6 +83,13 @@ class Triangulation:
             areas=self.areas.tolist(),
         )
 
+    @functools.cached_property
+    def native_arrays(self) -> tuple[FloatArray, NDArray[np.int32]]:
+        """(T, 3, 2) float64 corners and (T, 3) int32 neighbours, C-contiguous (computed once),
+        for the native kernels."""
+        P = np.ascontiguousarray(self.points[self.triangles], dtype=np.float64)
+        return P, np.ascontiguousarray(self.neighbors, dtype=np.int32)
+
     def corners(self, t: int) -> FloatArray:
         """(3, 2) ccw corners of triangle ``t``."""
         return np.asarray(self.points[self.triangles[t]], dtype=np.float64)
@@ -125,18 +132,48 @@ def _tile_boxes(
     return [shapely.box(xs[i], ys[j], xs[i + 1], ys[j + 1]) for i in range(nx) for j in range(ny)]
 
 
-def triangulate(free: shapely.Geometry, tile: bool = False) -> Triangulation:
+#: Triangulation backends: ``"auto"`` (Triangle when installed, else GEOS), ``"triangle"``
+#: (J. R. Shewchuk's Triangle through the ``triangle`` package), ``"geos"``
+#: (``shapely.constrained_delaunay_triangles``).
+BACKENDS = ("auto", "triangle", "geos")
+
+try:
+    import triangle as _triangle  # type: ignore[import-untyped]
+except ImportError:  # pragma: no cover - the lock installs it; GEOS serves without it
+    _triangle = None
+
+
+def triangle_available() -> bool:
+    """Whether the ``triangle`` package (the fast constrained Delaunay backend) imports."""
+    return _triangle is not None
+
+
+def triangulate(
+    free: shapely.Geometry, tile: bool = False, backend: str = "auto", validate: bool = True
+) -> Triangulation:
     """Constrained Delaunay triangulation of a polygonal region with its adjacency graph.
 
     Args:
         free: a shapely Polygon or MultiPolygon (holes allowed), m.
         tile: cut large regions into tiles first (see the module docstring); off by default
-            because on this machine the cutting costs about what it saves.
+            because on this machine the cutting costs about what it saves. GEOS only.
+        backend: one of :data:`BACKENDS`. Triangle (exact predicates, divide and conquer) is
+            about ten times faster than GEOS on a thousand obstacles; both give a constrained
+            Delaunay triangulation of the same vertices.
+        validate: check ``free`` with GEOS's validity test first (callers that built it
+            themselves, such as :func:`~hierplan.planning.known.plan_known`, may skip it).
 
     Raises:
-        TriangulationError: ``free`` is not polygonal or is invalid. An empty region gives an
-            empty triangulation (no error): the caller reports that as unreachable.
+        TriangulationError: ``free`` is not polygonal or is invalid, or an unknown backend.
+            An empty region gives an empty triangulation (no error): the caller reports that as
+            unreachable.
     """
+    if backend not in BACKENDS:
+        raise TriangulationError(
+            f"unknown triangulation backend {backend!r} (have: {', '.join(BACKENDS)})"
+        )
+    if backend == "triangle" and _triangle is None:
+        raise TriangulationError("the triangle package is not installed (`make setup`)")
     if not isinstance(free, shapely.Polygon | shapely.MultiPolygon):
         if isinstance(free, shapely.GeometryCollection) and free.is_empty:
             free = shapely.Polygon()
@@ -147,10 +184,12 @@ def triangulate(free: shapely.Geometry, tile: bool = False) -> Triangulation:
     if free.is_empty:
         z = np.zeros((0, 3), dtype=np.intp)
         return Triangulation(np.zeros((0, 2)), z, z.copy(), np.zeros(0), np.zeros((0, 2)))
-    if not free.is_valid:
+    if validate and not free.is_valid:
         raise TriangulationError(
             f"the free region is not a valid polygon: {shapely.is_valid_reason(free)}"
         )
+    if not tile and backend != "geos" and _triangle is not None:
+        return _triangulate_triangle(free)
     boxes = _tile_boxes(free.bounds, int(shapely.get_num_coordinates(free))) if tile else []
     if boxes:
         pieces = shapely.intersection(free, np.array(boxes, dtype=object), grid_size=_GRID)
@@ -212,3 +251,79 @@ def _neighbors(tris: IntArray, n_points: int) -> IntArray:
     nbr[a] = b // 3
     nbr[b] = a // 3
     return nbr.reshape(T, 3)
+
+
+def _triangulate_triangle(free: shapely.Polygon | shapely.MultiPolygon) -> Triangulation:
+    """:func:`triangulate` through Triangle: the region's rings as a planar straight-line graph
+    (every ring edge a segment), one point inside each hole to eat it from."""
+    assert _triangle is not None
+    polys = shapely.get_parts(free)
+    n_int = shapely.get_num_interior_rings(polys)
+    rings = shapely.get_rings(polys)  # per polygon: exterior, then interiors
+    coords, ring_of = shapely.get_coordinates(rings, return_index=True)
+    # Rings are closed: drop each ring's repeated last point.
+    last = np.flatnonzero(np.diff(ring_of, append=-1) != 0)
+    keep = np.ones(coords.shape[0], dtype=bool)
+    keep[last] = False
+    pts, ring_of = coords[keep], ring_of[keep]
+    # Shared coordinates (a hole touching the shell at a vertex) must be one vertex.
+    flat = np.ascontiguousarray(pts).view(np.complex128).ravel()
+    uniq, inv = np.unique(flat, return_inverse=True)
+    vertices = np.column_stack([uniq.real, uniq.imag])
+    idx = np.arange(pts.shape[0])
+    starts = np.flatnonzero(np.diff(ring_of, prepend=-1) != 0)
+    ends = np.append(starts[1:], pts.shape[0])
+    nxt = idx + 1
+    nxt[ends - 1] = starts
+    segments = np.column_stack([inv, inv[nxt]]).astype(np.int32)
+    segments = segments[segments[:, 0] != segments[:, 1]]
+    data: dict[str, FloatArray | NDArray[np.int32]] = {
+        "vertices": vertices,
+        "segments": segments,
+    }
+    # Interior rings: which entries of ``rings`` are holes (each polygon's rings after its first).
+    first = np.concatenate([[0], np.cumsum(n_int + 1)[:-1]])
+    is_hole = np.ones(rings.size, dtype=bool)
+    is_hole[first] = False
+    if np.any(is_hole):
+        hole_polys = shapely.polygons(rings[is_hole])
+        hp = shapely.get_coordinates(shapely.point_on_surface(hole_polys))
+        # A hole point inside the region (another component nested in the hole) would eat it:
+        # take a point of the hole minus the region instead (rare, so per hole).
+        bad = np.flatnonzero(shapely.intersects_xy(free, hp[:, 0], hp[:, 1]))
+        for j in bad.tolist():
+            rest = shapely.difference(hole_polys[j], free)
+            hp[j] = shapely.get_coordinates(shapely.point_on_surface(rest))[0]
+        data["holes"] = hp
+    out = _triangle.triangulate(data, "pnQBP")
+    tris = np.asarray(out.get("triangles", np.zeros((0, 3))), dtype=np.intp).reshape(-1, 3)
+    points = np.asarray(out.get("vertices", vertices), dtype=np.float64).reshape(-1, 2)
+    if tris.shape[0] == 0:
+        z = np.zeros((0, 3), dtype=np.intp)
+        return Triangulation(np.zeros((0, 2)), z, z.copy(), np.zeros(0), np.zeros((0, 2)))
+    P = points[tris]
+    e1 = P[:, 1] - P[:, 0]
+    e2 = P[:, 2] - P[:, 0]
+    cross = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
+    cw = cross < 0
+    if np.any(cw):  # Triangle writes ccw triangles; keep the invariant whatever happens
+        tris[cw] = tris[cw][:, ::-1]
+        P = points[tris]
+    area = 0.5 * np.abs(cross)
+    scale = max(1e-12, float(np.ptp(points, axis=0).max()))
+    keep_t = area > 1e-12 * scale * scale
+    if np.all(keep_t) and not np.any(cw):
+        # neighbors[t, i] is the triangle opposite vertex i: across edge (i+1, i+2), which is
+        # our edge k = i + 1.
+        nb = np.asarray(out["neighbors"], dtype=np.intp).reshape(-1, 3)
+        nbr = nb[:, [2, 0, 1]]
+    else:
+        tris, area, P = tris[keep_t], area[keep_t], P[keep_t]
+        nbr = _neighbors(tris, points.shape[0])
+    return Triangulation(
+        points=points,
+        triangles=tris,
+        neighbors=nbr,
+        areas=area,
+        centroids=P.mean(axis=1),
+    )

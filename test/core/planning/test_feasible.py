@@ -229,3 +229,49 @@ def test_inflated_sets_of_random_funnel_paths(world: World) -> None:
     _check_sets(plan.cspace.free, sets, shapely.LineString(wp))
     assert sets[0].contains(wp[0], tol=1e-8)
     assert sets[-1].contains(wp[-1], tol=1e-8)
+
+
+@settings(max_examples=30)
+@given(world=worlds(max_obstacles=8))
+def test_native_inflated_sets_match_the_python_construction(world: World) -> None:
+    from hierplan.planning import native
+
+    if not native.available():
+        pytest.skip("native planning kernels not built")
+    plan = plan_known(world, sets="triangles")
+    if not plan.ok or len(plan.waypoints) < 2:
+        return
+    assert plan.cspace is not None
+    x0, y0, x1, y1 = shapely.bounds(plan.cspace.shrunk_field)
+    results = []
+    for backend in ("python", "native"):
+        try:
+            results.append(
+                feasible_sets_inflated(
+                    plan.waypoints, (x0, y0, x1, y1), plan.cspace.grown, backend=backend
+                )
+            )
+        except PlanningError as exc:
+            results.append(str(exc))  # type: ignore[arg-type]
+    py, nat = results
+    if isinstance(py, str) or isinstance(nat, str):
+        assert py == nat  # the same refusal, with the same message
+        return
+    assert len(py) == len(nat)
+    for a, b in zip(py, nat, strict=True):
+        pa, pb = shapely.Polygon(a.vertices), shapely.Polygon(b.vertices)
+        # The same polygon up to round-off (the vertex order may start elsewhere).
+        assert shapely.area(shapely.symmetric_difference(pa, pb)) <= 1e-9 * max(pa.area, 1e-9)
+        assert a.vertices.shape == b.vertices.shape
+
+
+def test_inflated_sets_reject_an_unknown_backend() -> None:
+    with pytest.raises(PlanningError, match="unknown backend"):
+        _inflated_backend(PAPER, "fortran")
+
+
+def _inflated_backend(world: World, backend: str) -> list:  # type: ignore[type-arg]
+    cs = build_cspace(world.field_size, world.obstacles, world.robot.radius)
+    x0, y0, x1, y1 = shapely.bounds(cs.shrunk_field)
+    wp = np.array([world.start[:2], world.goal])
+    return feasible_sets_inflated(wp, (x0, y0, x1, y1), cs.grown, backend=backend)

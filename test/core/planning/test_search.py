@@ -5,6 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import shapely
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from hierplan.planning import (
     channel_portals,
@@ -14,6 +16,8 @@ from hierplan.planning import (
     search_funnel,
     triangulate,
 )
+from hierplan.world import World
+from test.core.planning.conftest import worlds
 from test.core.planning.visibility import visibility_shortest_path
 
 # An L-shaped corridor: the shortest path from the bottom-right to the top-left bends at the
@@ -78,3 +82,40 @@ def test_start_and_goal_in_one_triangle_is_a_straight_segment() -> None:
         assert res is not None
         assert res.channel == [0]
         assert res.length == pytest.approx(np.hypot(0.2, 0.1))
+
+
+@settings(max_examples=30, deadline=None)
+@given(world=worlds(max_obstacles=8), certify=st.booleans())
+def test_native_funnel_search_matches_the_python_search(world: World, certify: bool) -> None:
+    from hierplan.planning import build_cspace, native
+
+    if not native.available():
+        pytest.skip("native planning kernels not built")
+    cs = build_cspace(world.field_size, world.obstacles, world.robot.radius)
+    if cs.free.is_empty:
+        return
+    tri = triangulate(cs.free)
+    s, g = (world.start[0], world.start[1]), world.goal
+    ts, tg = tri.locate(s), tri.locate(g)
+    if ts < 0 or tg < 0:
+        return
+    py = search_funnel(tri, s, g, ts, tg, certify=certify, backend="python")
+    nat = search_funnel(tri, s, g, ts, tg, certify=certify, backend="native")
+    if py is None or nat is None:
+        assert py is None
+        assert nat is None
+        return
+    # The same search decision for decision: same expansions; same length to round-off.
+    assert nat.expanded == py.expanded
+    assert nat.length == pytest.approx(py.length, rel=1e-12, abs=1e-12)
+    assert nat.channel[0] == ts
+    assert nat.channel[-1] == tg
+    assert np.allclose(nat.waypoints[[0, -1]], [s, g])
+
+
+def test_unknown_search_backend_is_rejected() -> None:
+    from hierplan.planning import PlanningError
+
+    tri = triangulate(L_SHAPE)
+    with pytest.raises(PlanningError, match="unknown backend"):
+        search_funnel(tri, (2.5, 0.5), (0.5, 2.5), 0, 1, backend="cobol")

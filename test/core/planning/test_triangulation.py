@@ -12,8 +12,10 @@ from hierplan.world import World, load_world
 from test.core.planning.conftest import worlds
 
 
-def _check(tri_free: shapely.Geometry, holes: shapely.Geometry, tile: bool) -> None:
-    tri = triangulate(tri_free, tile=tile)
+def _check(
+    tri_free: shapely.Geometry, holes: shapely.Geometry, tile: bool, backend: str = "auto"
+) -> None:
+    tri = triangulate(tri_free, tile=tile, backend=backend)
     polys = shapely.polygons(tri.points[tri.triangles])
     # Exact cover: same area, all inside the region.
     assert tri.areas.sum() == pytest.approx(tri_free.area, rel=1e-9)
@@ -45,6 +47,41 @@ def test_triangles_cover_free_space_and_avoid_grown_obstacles(world: World) -> N
     if cs.free.is_empty:
         return
     _check(cs.free, cs.obstacles_union, tile=False)
+
+
+@settings(max_examples=25)
+@given(world=worlds())
+def test_both_backends_give_a_valid_mesh_of_the_same_region(world: World) -> None:
+    cs = build_cspace(world.field_size, world.obstacles, world.robot.radius)
+    if cs.free.is_empty:
+        return
+    for backend in ("triangle", "geos"):
+        _check(cs.free, cs.obstacles_union, tile=False, backend=backend)
+    a = triangulate(cs.free, backend="triangle")
+    b = triangulate(cs.free, backend="geos")
+    # Both triangulate the region's own vertices (no Steiner points): same count (Euler).
+    assert len(a) == len(b)
+
+
+def test_triangle_backend_keeps_a_component_nested_in_a_hole() -> None:
+    # A ring of free space around a square hole, with an island of free space inside the hole:
+    # the hole's point must not be placed on the island (Triangle would eat it).
+    outer = shapely.box(0, 0, 10, 10)
+    ring = shapely.Polygon(outer.exterior, [shapely.box(2, 2, 8, 8).exterior])
+    island = shapely.box(4, 4, 6, 6)
+    free = shapely.MultiPolygon([ring, island])
+    tri = triangulate(free, backend="triangle")
+    assert tri.areas.sum() == pytest.approx(free.area, rel=1e-12)
+    assert tri.locate((5.0, 5.0)) >= 0
+    assert tri.locate((3.0, 3.0)) < 0
+    _check(
+        free, shapely.difference(shapely.box(2, 2, 8, 8), island), tile=False, backend="triangle"
+    )
+
+
+def test_unknown_backend_is_rejected() -> None:
+    with pytest.raises(TriangulationError, match="unknown triangulation backend"):
+        triangulate(shapely.box(0, 0, 1, 1), backend="delaunator")
 
 
 def test_tiled_triangulation_is_one_connected_mesh() -> None:
