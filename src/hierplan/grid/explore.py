@@ -92,6 +92,8 @@ class ExplorationResult:
     backend: str = "python"
     #: The replanning policy (see :data:`REPLAN_POLICIES`).
     replan: str = "invalidated"
+    #: CPU time (ms, this thread) of every search, beside the wall-clock ``time_ms``.
+    cpu_ms: float = 0.0
 
     @property
     def length(self) -> float:
@@ -173,6 +175,8 @@ class Explorer:
         self.expansions = 0
         self.searches = 0
         self.plan_time_s = 0.0
+        #: CPU time of this thread in the searches (s); less disturbed by a loaded machine.
+        self.plan_cpu_s = 0.0
         self._plan: list[tuple[int, int]] | None = None
         #: Node of each plan cell -> its index in the plan (for the invalidation test).
         self._plan_index: dict[int, int] = {}
@@ -261,21 +265,26 @@ class Explorer:
         """
         if not self._dirty and self._plan is not None:
             return self._plan[self._plan_pos :]
+        # Both kinds of search go straight to their one kernel call per replan (native
+        # backend): the fixed cost per search is then about the same for all algorithms.
         t0 = time.perf_counter()
+        c0 = time.thread_time()
         if self._inc is None:
-            res = astar(self.graph, self.robot, self.goal, self.backend)
-            self.expansions += res.expansions
-            path = res.path
+            graph = self.graph
+            s, t = graph.node(self.robot), graph.node(self.goal)
+            if self.backend == "native" and graph._free[s] and graph._free[t]:
+                path, _, exp = native.native_astar(graph, s, t)
+            else:
+                res = astar(graph, self.robot, self.goal, self.backend)
+                path, exp = res.path, res.expansions
+            self.expansions += exp
         else:
             inc = self._inc
-            inc.set_target(self.robot)
-            if self._pending:
-                inc.update_nodes(self._pending)
-                self._pending = []
             before = inc.expansions
-            inc.compute()
+            path = inc.replan(self.robot, self._pending)
+            self._pending = []
             self.expansions += inc.expansions - before
-            path = inc.path_cells_to_source()
+        self.plan_cpu_s += time.thread_time() - c0
         self.plan_time_s += time.perf_counter() - t0
         self.searches += 1
         self._plan = path
@@ -372,6 +381,7 @@ def explore(
         replans=max(0, ex.searches - 1),
         expansions=ex.expansions,
         time_ms=1e3 * ex.plan_time_s,
+        cpu_ms=1e3 * ex.plan_cpu_s,
         learned=ex.learned,
         algorithm=algorithm,
         sensor_horizon=k,

@@ -40,7 +40,7 @@ __all__ = [
 #: Backend names accepted by the search API, the exploration and the CLI.
 BACKENDS = ("auto", "native", "python")
 #: The ABI version the kernels must report (bumped with every change of the C structs).
-ABI_VERSION = 3
+ABI_VERSION = 4
 #: Where the shared library is looked for (tests point it elsewhere).
 LIBRARY_PATH = Path(__file__).resolve().parent / "_native" / "libgridsearch.so"
 
@@ -127,6 +127,20 @@ def _declare(lib: ctypes.CDLL) -> None:
         "gs_lpa_compute": (ctypes.c_int64, [gp, lp]),
         "gs_next_node": (ctypes.c_int32, [gp, _f64p, ctypes.c_int32]),
         "gs_lpa_path": (ctypes.c_int32, [gp, lp, _i32p, ctypes.c_int32]),
+        "gs_lpa_replan": (
+            ctypes.c_int32,
+            [
+                gp,
+                lp,
+                ctypes.c_int32,
+                ctypes.c_int32,
+                _i32p,
+                ctypes.c_int32,
+                _i32p,
+                ctypes.c_int32,
+                ctypes.POINTER(ctypes.c_int64),
+            ],
+        ),
     }
     for name, (res, args) in sigs.items():
         fn = getattr(lib, name)
@@ -246,6 +260,19 @@ class _View:
             0,
             0,
         )
+        # The out-arguments of gs_astar, built once: a small search costs a few microseconds,
+        # so per-call ctypes object creation would be a large share of it.
+        self.a_path_p = self.a_path.ctypes.data_as(_i32p)
+        self.a_n = ctypes.c_int32(0)
+        self.a_len = ctypes.c_double(math.inf)
+        self.a_exp = ctypes.c_int64(0)
+        self.a_args = (
+            ctypes.byref(self.scratch),
+            self.a_path_p,
+            ctypes.byref(self.a_n),
+            ctypes.byref(self.a_len),
+            ctypes.byref(self.a_exp),
+        )
         self.lock = threading.Lock()
         # The cell of every node, built once: a path then becomes a list of these shared
         # tuples without creating new objects per search (the padding ring maps to -1 / w).
@@ -300,24 +327,15 @@ def native_astar(
         GridError: the library is missing.
     """
     v = _view(graph)
-    n_out = ctypes.c_int32(0)
-    length = ctypes.c_double(math.inf)
-    exp = ctypes.c_int64(0)
+    scratch, path_p, n_ref, len_ref, exp_ref = v.a_args
     with v.lock:
-        rc = v.lib.gs_astar(
-            v.ref,
-            ctypes.byref(v.scratch),
-            s,
-            t,
-            v.a_path.ctypes.data_as(_i32p),
-            ctypes.byref(n_out),
-            ctypes.byref(length),
-            ctypes.byref(exp),
-        )
-        cells = _cells(v, v.a_path[: n_out.value]) if rc == 1 else None
+        rc = v.lib.gs_astar(v.ref, scratch, s, t, path_p, n_ref, len_ref, exp_ref)
+        cells = _cells(v, v.a_path[: v.a_n.value]) if rc == 1 else None
+        exp = int(v.a_exp.value)
+        length = float(v.a_len.value)
     if cells is None:
-        return None, math.inf, int(exp.value)
-    return cells, float(length.value), int(exp.value)
+        return None, math.inf, exp
+    return cells, length, exp
 
 
 class NativeLPAStar:
@@ -353,6 +371,10 @@ class NativeLPAStar:
         self._cls = np.zeros(n, dtype=np.uint8)
         self._path = np.empty(n, dtype=np.int32)
         self._path_p = self._path.ctypes.data_as(_i32p)
+        # Changed vertices are copied here for the kernels (grown when a batch is larger).
+        self._nodes_buf: Any = (ctypes.c_int32 * 256)()
+        self._exp_out = ctypes.c_int64(0)
+        self._exp_ref = ctypes.byref(self._exp_out)
         self._st = _Lpa(
             self.g.ctypes.data_as(_f64p),
             self.rhs.ctypes.data_as(_f64p),
@@ -401,8 +423,39 @@ class NativeLPAStar:
         """Repair the vertices whose moves changed (as returned by ``GridGraph.set_cells``)."""
         if not nodes:
             return
-        arr = (ctypes.c_int32 * len(nodes))(*nodes)
-        self._v.lib.gs_lpa_update_nodes(self._v.ref, self._ref, arr, len(nodes))
+        self._v.lib.gs_lpa_update_nodes(self._v.ref, self._ref, self._nodes(nodes), len(nodes))
+
+    def _nodes(self, nodes: list[int]) -> Any:
+        """``nodes`` in the reused int32 buffer (a ctypes array, passed as a pointer)."""
+        k = len(nodes)
+        if k > len(self._nodes_buf):
+            self._nodes_buf = (ctypes.c_int32 * max(k, 2 * len(self._nodes_buf)))()
+        self._nodes_buf[:k] = nodes
+        return self._nodes_buf
+
+    def replan(self, target: tuple[int, int], nodes: list[int]) -> list[tuple[int, int]] | None:
+        """Move the target, repair ``nodes``, search; the cells target -> source (None: no path).
+
+        The same steps as :meth:`set_target`, :meth:`update_nodes`, :meth:`compute` and
+        :meth:`path_cells_to_source`, in one kernel call.
+
+        Raises:
+            GridQueryError: the cell is outside the grid.
+        """
+        t = self.graph.node(target)
+        k = len(nodes)
+        n = self._v.lib.gs_lpa_replan(
+            self._v.ref,
+            self._ref,
+            t,
+            1 if self._uses_km else 0,
+            self._nodes(nodes) if k else None,
+            k,
+            self._path_p,
+            len(self._path),
+            self._exp_ref,
+        )
+        return None if n < 0 else _cells(self._v, self._path[:n])
 
     def set_target(self, target: tuple[int, int]) -> None:
         """Move the target (the robot); the open list is re-keyed for the new heuristic.

@@ -132,14 +132,25 @@ def test_backends_identical_on_movingai(movingai: Path) -> None:
                 assert (nat.path, nat.expansions) == (py.path, py.expansions), (name, i)
 
 
+@pytest.mark.parametrize("replan", ["invalidated", "changed"])
 @pytest.mark.parametrize("algorithm", ALGORITHMS)
-def test_exploration_identical_in_both_backends(algorithm: str) -> None:
+def test_exploration_identical_in_both_backends(algorithm: str, replan: str) -> None:
     rng = np.random.default_rng(7)
     blocked = rng.random((24, 30)) < 0.25
     blocked[0, 0] = blocked[23, 29] = False
     truth = OccupancyGrid(blocked)
-    py = explore(truth, (0, 0), (29, 23), sensor_horizon=3, algorithm=algorithm, backend="python")
-    nat = explore(truth, (0, 0), (29, 23), sensor_horizon=3, algorithm=algorithm, backend="native")
+    py, nat = (
+        explore(
+            truth,
+            (0, 0),
+            (29, 23),
+            sensor_horizon=3,
+            algorithm=algorithm,
+            replan=replan,
+            backend=backend,
+        )
+        for backend in ("python", "native")
+    )
     assert (py.backend, nat.backend) == ("python", "native")
     assert nat.status == py.status
     assert nat.path == py.path

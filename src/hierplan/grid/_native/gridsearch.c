@@ -26,7 +26,7 @@
 #include <math.h>
 #include <stdint.h>
 
-#define GS_ABI_VERSION 3
+#define GS_ABI_VERSION 4
 #define GS_EPS 1e-7
 
 typedef struct {
@@ -494,4 +494,28 @@ int32_t gs_lpa_path(const gs_graph *G, const gs_lpa *L, int32_t *out, int32_t ca
         out[len++] = u;
     }
     return len;
+}
+
+/*
+ * One replanning step in one call (the per-call cost of ctypes dominates small searches):
+ * move the target to `target` (D* Lite when uses_km: km += h(old, new); LPA*: re-key the
+ * open lists), repair `count` changed vertices, compute, and write the path (target first)
+ * to out. Returns the path's node count, or -1 when there is no path. *expansions gets the
+ * expansions of this compute.
+ */
+int32_t gs_lpa_replan(const gs_graph *G, gs_lpa *L, int32_t target, int32_t uses_km,
+                      const int32_t *nodes, int32_t count, int32_t *out, int32_t cap,
+                      int64_t *expansions) {
+    if (target != L->target) {
+        if (uses_km) {
+            L->km = L->km + heur(G, L->target, target % G->stride, target / G->stride);
+            L->target = target;
+        } else {
+            L->target = target;
+            gs_lpa_rekey(G, L);
+        }
+    }
+    if (count > 0) gs_lpa_update_nodes(G, L, nodes, count);
+    *expansions = gs_lpa_compute(G, L);
+    return gs_lpa_path(G, L, out, cap);
 }
