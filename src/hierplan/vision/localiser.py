@@ -82,8 +82,14 @@ class Localiser:
     """Robot and obstacle detection for frames taken through ``calibration``.
 
     With ``track=True`` (a video stream) the robot is first searched near where it was in
-    the previous frame, which is several times cheaper; every frame is still judged on its
-    own (no filtering), and a miss falls back to searching the whole frame.
+    the previous frame, which is several times cheaper, and the obstacle detector reuses its
+    previous outlines while the frame's dark mask stays the same (see
+    :class:`~hierplan.vision.obstacles.ObstacleDetector`, ``reuse``). Every frame is still
+    judged on its own (no filtering): a miss falls back to searching the whole frame, and any
+    change of the dark mask beyond edge noise measures the obstacles again.
+
+    Each frame is split into its colour planes once, into buffers owned by the localiser,
+    and both detectors read those planes.
     """
 
     def __init__(
@@ -96,11 +102,19 @@ class Localiser:
     ) -> None:
         self.calibration = calibration
         self.robot = robot or RobotDetector(calibration, markers)
-        self.obstacles = obstacles or ObstacleDetector(calibration)
+        self.obstacles = obstacles or ObstacleDetector(calibration, reuse=track)
         self.track = track
         self._hint: tuple[float, float] | None = None
+        w, h = calibration.image_size
+        self._planes = [np.empty((h, w), np.uint8) for _ in range(3)]
 
-    def _locate(self, img: ImageU8, ch: Any = None) -> RobotPose | None:
+    def _split(self, img: ImageU8) -> list[ImageU8]:
+        """The B, G, R planes of ``img`` in the localiser's buffers (valid until the next
+        frame)."""
+        cv2.split(img, self._planes)
+        return self._planes
+
+    def _locate(self, img: ImageU8, ch: list[ImageU8]) -> RobotPose | None:
         if not self.track:
             return self.robot.detect(img, ch)
         pose = self.robot.detect(img, ch, self._hint)
@@ -117,7 +131,8 @@ class Localiser:
         Raises:
             ImageError: see :func:`check_image`.
         """
-        return self._locate(check_image(image, self.calibration.image_size))
+        img = check_image(image, self.calibration.image_size)
+        return self._locate(img, self._split(img))
 
     def process(self, image: Any, with_obstacles: bool = True) -> Localisation:
         """Robot and (optionally) obstacles of one frame.
@@ -126,10 +141,7 @@ class Localiser:
             ImageError: see :func:`check_image`.
         """
         img = check_image(image, self.calibration.image_size)
-        if with_obstacles:
-            ch = cv2.split(img)
-            pose = self._locate(img, ch)
-            obs = tuple(self.obstacles.detect(img, ch))
-        else:
-            pose, obs = self._locate(img), ()
+        ch = self._split(img)
+        pose = self._locate(img, ch)
+        obs = tuple(self.obstacles.detect(img, ch)) if with_obstacles else ()
         return Localisation(pose, obs, self.robot.reason if pose is None else "")

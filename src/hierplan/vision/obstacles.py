@@ -39,7 +39,8 @@ Channels = Sequence[Any]
 def _offset_convex(pts: Sequence[Sequence[float]], d: float) -> list[tuple[float, float]]:
     """Move every edge of the convex polygon ``pts`` (either orientation, no repeated
     vertices) outward by ``d`` (mitred corners). Plain floats: a polygon has only a handful of
-    vertices, for which numpy's per-call cost dominates."""
+    vertices, for which numpy's per-call cost dominates (measured: a vectorised version over
+    all of a frame's polygons at once is slower)."""
     n = len(pts)
     area2 = 0.0
     for i in range(n):
@@ -56,11 +57,12 @@ def _offset_convex(pts: Sequence[Sequence[float]], d: float) -> list[tuple[float
         ln = math.hypot(ex, ey) or 1.0
         normals.append((sign * ey / ln, -sign * ex / ln))
     out: list[tuple[float, float]] = []
+    px, py = normals[-1]  # the edge ending at vertex 0
     for i in range(n):
-        px, py = normals[i - 1]  # the edge ending at vertex i
         cx, cy = normals[i]
         k = d / max(1.0 + px * cx + py * cy, 0.3)  # cap the mitre of very sharp corners
         out.append((pts[i][0] + k * (px + cx), pts[i][1] + k * (py + cy)))
+        px, py = cx, cy
     return out
 
 
@@ -77,8 +79,8 @@ def _to_polygon(world: list[tuple[float, float]]) -> tuple[ConvexPolygon, float]
         return None  # a sliver: not an obstacle
     if area2 < 0:
         world = world[::-1]
-    verts: list[tuple[float, float]] = []
-    rows: list[tuple[float, float]] = []
+    verts: list[float] = []
+    rows: list[float] = []
     offs: list[float] = []
     for i in range(n):
         x0, y0 = world[i]
@@ -88,12 +90,18 @@ def _to_polygon(world: list[tuple[float, float]]) -> tuple[ConvexPolygon, float]
         if ln <= 1e-9:
             continue  # a repeated vertex
         ax, ay = ey / ln, -ex / ln
-        verts.append((x0, y0))
-        rows.append((ax, ay))
+        verts += (x0, y0)
+        rows += (ax, ay)
         offs.append(ax * x0 + ay * y0)
-    if len(verts) < 3:
+    m = len(offs)
+    if m < 3:
         return None
-    poly = ConvexPolygon(vertices=np.array(verts), A=np.array(rows), b=np.array(offs))
+    # The three arrays are contiguous pieces of one buffer: one conversion from Python
+    # floats instead of three (which cost more than the rest of this function).
+    buf = np.array(verts + rows + offs)
+    poly = ConvexPolygon(
+        vertices=buf[: 2 * m].reshape(m, 2), A=buf[2 * m : 4 * m].reshape(m, 2), b=buf[4 * m :]
+    )
     return poly, abs(area2) / 2.0
 
 
@@ -105,6 +113,13 @@ class ObstacleDetector:
     ``edge_offset_px``: outward correction of the hull (px); ``floor_cell``: downsampling factor
     of the floor estimate (px); obstacles up to about ``7 * floor_cell`` pixels across are
     measured against the true floor.
+
+    ``reuse``: in a stream, :meth:`detect` returns the previous outlines again when the dark
+    mask has not changed since the frame they were measured on: no 2 x 2-pixel block of the
+    mask flipped (pixel noise only flips isolated pixels along the edges; anything
+    that covers, uncovers, adds or moves an obstacle by two pixels or more flips whole
+    blocks). The mask itself is computed from every frame. ``reused`` and ``measured`` count
+    the two outcomes.
 
     Raises:
         VisionError: a parameter out of range.
@@ -118,6 +133,7 @@ class ObstacleDetector:
         simplify_px: float = 0.6,
         edge_offset_px: float = 0.3,
         floor_cell: int = 8,
+        reuse: bool = False,
     ) -> None:
         if not 0 < dark_ratio < 1:
             raise VisionError(f"dark_ratio must be in (0, 1), got {dark_ratio}")
@@ -130,6 +146,9 @@ class ObstacleDetector:
         self.simplify_px = float(simplify_px)
         self.edge_offset_px = float(edge_offset_px)
         self.floor_cell = int(floor_cell)
+        self.reuse = bool(reuse)
+        self.reused = 0
+        self.measured = 0
         w, h = calibration.image_size
         centre = calibration.pixel_to_world([[(w - 1) / 2.0, (h - 1) / 2.0]])[0]
         ppm = calibration.pixels_per_metre(centre)
@@ -144,23 +163,43 @@ class ObstacleDetector:
             roi = np.zeros((h, w), np.uint8)
             cv2.fillPoly(roi, [np.round(corners * 16).astype(np.int32)], 255, cv2.LINE_8, 4)
             self._roi = roi
+        # Scratch images, reused from frame to frame (never handed out).
+        self._v = np.empty((h, w), np.uint8)
+        self._thr = np.empty((h, w), np.uint8)
+        self._diff = np.empty((h, w), np.uint8)
+        self._pairs = np.empty((h - 1, w), np.uint8)
+        self._blocks = np.empty((h - 1, w - 1), np.uint8)
+        self._ref_mask: ImageU8 | None = None
+        self._ref_polygons: list[ConvexPolygon] = []
 
     def mask(self, image: ImageU8, channels: Channels | None = None) -> ImageU8:
-        """The obstacle mask (uint8, 255 = obstacle) of a BGR frame."""
+        """The obstacle mask (uint8, 255 = obstacle) of a BGR frame (a new array)."""
         b, g, r = channels if channels is not None else cv2.split(image)
-        v = cv2.max(cv2.max(b, g), r)
-        w, h = self.calibration.image_size
+        v = cv2.max(b, g, dst=self._v)
+        v = cv2.max(v, r, dst=self._v)
         small = cv2.resize(v, self._small, interpolation=cv2.INTER_AREA)
         floor = cv2.dilate(small, self._kernel)
+        w, h = self.calibration.image_size
         thr = cv2.resize(
             cv2.convertScaleAbs(floor, alpha=self.dark_ratio),
             (w, h),
+            dst=self._thr,
             interpolation=cv2.INTER_LINEAR,
         )
         m = cv2.compare(v, thr, cv2.CMP_LT)
         if self._roi is not None:
-            m = cv2.bitwise_and(m, self._roi)
+            m = cv2.bitwise_and(m, self._roi, dst=m)
         return np.asarray(m, dtype=np.uint8)
+
+    def _unchanged(self, mask: ImageU8) -> bool:
+        """Whether no 2 x 2 block of ``mask`` differs from the reference mask."""
+        ref = self._ref_mask
+        if ref is None:
+            return False
+        d = cv2.bitwise_xor(mask, ref, dst=self._diff)
+        pairs = cv2.bitwise_and(d[:-1, :], d[1:, :], dst=self._pairs)  # a pixel and the one below
+        blocks = cv2.bitwise_and(pairs[:, :-1], pairs[:, 1:], dst=self._blocks)  # ... and right
+        return not cv2.hasNonZero(blocks)
 
     def _outlines(self, mask: ImageU8) -> list[NDArray[np.int32]]:
         contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
@@ -185,9 +224,14 @@ class ObstacleDetector:
     def detect(self, image: ImageU8, channels: Channels | None = None) -> list[ConvexPolygon]:
         """Obstacles in ``image`` as convex polygons in ``map`` (m), largest first.
         ``channels``: ``cv2.split(image)`` if the caller already has it."""
+        mask = self.mask(image, channels)
+        if self.reuse and self._unchanged(mask):
+            self.reused += 1
+            return list(self._ref_polygons)
+        self.measured += 1
         h = self._hinv
         polys: list[tuple[ConvexPolygon, float]] = []
-        for outline in self._outlines(self.mask(image, channels)):
+        for outline in self._outlines(mask):
             world: list[tuple[float, float]] = []
             for u, v in _offset_convex(outline.tolist(), self.edge_offset_px):
                 # The homography preserves convexity on the field's side of the horizon.
@@ -202,7 +246,10 @@ class ObstacleDetector:
             if poly is not None:
                 polys.append(poly)
         polys.sort(key=lambda pa: -pa[1])
-        return [p for p, _ in polys]
+        found = [p for p, _ in polys]
+        if self.reuse:
+            self._ref_mask, self._ref_polygons = mask, found
+        return list(found)
 
 
 def polygons_differ(a: ConvexPolygon, b: ConvexPolygon, tolerance: float) -> bool:

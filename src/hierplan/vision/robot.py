@@ -16,7 +16,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, cast
 
 import cv2
 import numpy as np
@@ -52,12 +52,13 @@ class RobotPose:
 
 @dataclass(frozen=True)
 class Blob:
-    """One refined marker candidate: centre (px), centroid covariance (px^2), the area (px^2)
-    of its half-maximum region, and its weighted second moments (px^2)."""
+    """One refined marker candidate: centre (px), centroid covariance per unit pixel-noise
+    variance (px^2 per grey level^2), the area (px^2) of its half-maximum region, and its
+    weighted second moments (px^2)."""
 
     u: float
     v: float
-    cov: FloatArray
+    cov: tuple[float, float, float]  # c_uu, c_uv, c_vv
     area: float
     moments: tuple[float, float, float]  # muu, mvv, muv
 
@@ -77,9 +78,15 @@ def _chroma_signal(ch: Channels, high: list[int], low: list[int]) -> ImageU8:
     return np.asarray(cv2.subtract(top, bot), dtype=np.uint8)
 
 
-def _sandwich(j: list[list[float]], c: FloatArray) -> tuple[float, float, float]:
-    """(a, b, d) of the symmetric 2 x 2 matrix J C J^T, C = [[c00, c01], [c01, c11]]."""
-    c00, c01, c11 = float(c[0, 0]), float(c[0, 1]), float(c[1, 1])
+def _sandwich(
+    j: list[list[float]], c: tuple[float, float, float], scale: float
+) -> tuple[float, float, float]:
+    """(a, b, d) of the symmetric 2 x 2 matrix J C' J^T with C' = scale * C + f I, where
+    C = [[c00, c01], [c01, c11]] and f = (0.03 px)^2 for the part of a centroid's error that
+    is not noise (pixel sampling, the weighting's cut at ``floor_chroma``): with it the mean
+    squared error over random poses matches the reported variance (see the tests)."""
+    floor = 0.03**2
+    c00, c01, c11 = scale * c[0] + floor, scale * c[1], scale * c[2] + floor
     (j00, j01), (j10, j11) = j
     p00, p01 = j00 * c00 + j01 * c01, j00 * c01 + j01 * c11
     p10, p11 = j10 * c00 + j11 * c01, j10 * c01 + j11 * c11
@@ -158,12 +165,13 @@ class RobotDetector:
         return self.markers.diameter / 2.0 / math.sqrt(m2_per_px2)
 
     def _candidates(
-        self, sig: ImageU8, image: ImageU8, off: tuple[int, int] = (0, 0), count: int = 3
+        self, sig: ImageU8, off: tuple[int, int] = (0, 0), count: int = 3
     ) -> list[Blob]:
         """Up to ``count`` refined blobs at the strongest peaks of ``sig`` (modified in place:
-        each found window is cleared so the next peak is a different blob). ``sig`` and
-        ``image`` may be a crop whose top-left pixel is ``off`` (u, v) of the full frame; a
-        blob touching the crop's border is refused (the caller then searches the whole frame)."""
+        each found window is cleared so the next peak is a different blob). ``sig`` may be a
+        crop whose top-left pixel is ``off`` (u, v) of the full frame; a blob touching the
+        crop's border is refused (the caller then searches the whole frame). The blobs'
+        ``cov`` is per unit pixel-noise variance (see :meth:`_refine`)."""
         h, w = sig.shape
         out: list[Blob] = []
         for _ in range(count):
@@ -177,7 +185,7 @@ class RobotDetector:
                 # A disc cut by the image border would give a biased centre: refuse it.
                 sig[max(v0, 0) : v1, max(u0, 0) : u1] = 0
                 continue
-            blob = self._refine(sig, image, u0, v0, u1, v1, off)
+            blob = self._refine(sig, u0, v0, u1, v1, peak_val - self._floor_u8, off)
             sig[v0:v1, u0:u1] = 0
             if blob is not None:
                 out.append(blob)
@@ -186,13 +194,17 @@ class RobotDetector:
     def _refine(
         self,
         sig: ImageU8,
-        image: ImageU8,
         u0: int,
         v0: int,
         u1: int,
         v1: int,
+        peak: float,
         off: tuple[int, int] = (0, 0),
     ) -> Blob | None:
+        """The blob in window [u0, u1) x [v0, v1) of ``sig`` whose largest weight is ``peak``
+        (the window holds the signal's maximum). Its ``cov`` is the centroid covariance for a
+        pixel noise of one grey level (scaled by the frame's noise variance once a pair is
+        accepted, so that rejected candidates cost no noise estimate)."""
         # Weights: the signal above ``floor_chroma`` (cv2.subtract saturates at 0); image
         # moments of the window in C (cv2.moments) give the weighted centroid and spread.
         win = _CV.subtract(sig[v0:v1, u0:u1], self._floor_u8)
@@ -202,7 +214,6 @@ class RobotDetector:
             return None
         cu_w, cv_w = m["m10"] / total, m["m01"] / total  # window coordinates
         muu, mvv, muv = m["mu20"] / total, m["mu02"] / total, m["mu11"] / total
-        peak = float(win.max())
         half_area = float(cv2.countNonZero(_CV.compare(win, 0.5 * peak, cv2.CMP_GE)))
         # Centroid covariance under i.i.d. pixel noise of std sigma on the weights:
         # var(cu) = sigma^2 * sum over weighted pixels of (u - cu)^2 / total^2. The sums over
@@ -210,31 +221,35 @@ class RobotDetector:
         mb = cv2.moments(win, binaryImage=True)
         nb = mb["m00"]
         ou, ov = mb["m10"] / nb - cu_w, mb["m01"] / nb - cv_w
-        suu = mb["mu20"] + nb * ou * ou
-        svv = mb["mu02"] + nb * ov * ov
-        suv = mb["mu11"] + nb * ou * ov
-        sig_n = self._noise_estimate(image, u0, v0, u1, v1)
-        k2 = sig_n * sig_n / (total * total)
-        floor = 0.01**2  # residual sampling bias (px^2)
-        cov = np.array([[k2 * suu + floor, k2 * suv], [k2 * suv, k2 * svv + floor]])
-        return Blob(off[0] + u0 + cu_w, off[1] + v0 + cv_w, cov, half_area, (muu, mvv, muv))
+        k2 = 1.0 / (total * total)
+        suu = k2 * (mb["mu20"] + nb * ou * ou)
+        svv = k2 * (mb["mu02"] + nb * ov * ov)
+        suv = k2 * (mb["mu11"] + nb * ou * ov)
+        return Blob(
+            off[0] + u0 + cu_w, off[1] + v0 + cv_w, (suu, suv, svv), half_area, (muu, mvv, muv)
+        )
 
-    @staticmethod
-    def _noise_estimate(image: ImageU8, u0: int, v0: int, u1: int, v1: int) -> float:
-        # Next to the disc lies the robot's grey top (and maybe the floor): the median absolute
-        # horizontal difference of one channel there (robust to the edge between the two)
-        # estimates the pixel noise std (levels); median |N(0, 2 s^2)| = 0.954 s. (The chroma
-        # signal mixes channels, but on a saturated marker the low channels sit at 0 and are
-        # clipped, so its noise is close to one channel's.) At least 0.5 level.
-        w = image.shape[1]
-        strip = image[v0:v1, max(u0 - 4, 0) : u0, 1].astype(np.int16)
-        if strip.shape[1] < 2:
-            strip = image[v0:v1, u1 : min(u1 + 4, w), 1].astype(np.int16)
-        if strip.shape[1] < 2:
-            return 3.0
-        d = np.abs(strip[:, 1:] - strip[:, :-1]).ravel()
-        k = d.size // 2
-        return max(0.5, float(np.partition(d, k)[k]) / 0.954)
+    def noise_level(self, green: ImageU8) -> float:
+        """The frame's pixel noise std (grey levels), from one channel of the whole frame.
+
+        Horizontal differences of neighbouring pixels on about ten rows spread over the
+        image: on flat areas (floor, robot top) they are N(0, 2 sigma^2), so sigma^2 is half
+        their mean square; the few that straddle an edge are trimmed (see below). A frame-wide
+        estimate is far steadier than one from the few pixels next to a marker, which often
+        straddle the edge of the robot's top; it assumes the noise does not depend much on
+        the brightness (true of the simulated camera; a real camera's shot noise makes it a
+        little conservative on the darker markers). At least 0.5 level.
+        """
+        block = green[2 :: max(green.shape[0] // 10, 1)]  # ~10 rows, a view
+        d = cv2.absdiff(block[:, 1:], block[:, :-1])
+        # |N(0, 2 s^2)| has mean 1.13 s = 0.80 of its std; the edges inflate the plain mean a
+        # little, so a cap at 5 times it is at least 4 stds of pure noise (trims < 0.2 % of
+        # its variance) yet drops the large differences across edges.
+        cap = 5.0 * cv2.mean(d)[0] + 2.0
+        keep = _CV.compare(d, cap, cv2.CMP_LE)
+        mean, sd = cv2.meanStdDev(d, mask=keep)
+        var_d = float(mean[0, 0]) ** 2 + float(sd[0, 0]) ** 2  # E[d^2]; E[d] = 0
+        return max(0.5, math.sqrt(var_d / 2.0))
 
     def _expected_area(self, uv: tuple[float, float]) -> float:
         r = self._radius_px(*uv)
@@ -287,6 +302,8 @@ class RobotDetector:
         ``cv2.split(image)`` if the caller already has it. ``hint``: the robot's pixel
         position in the previous frame; the search then starts in a window around it
         (``track_radius`` m beyond the markers) and falls back to the whole frame."""
+        ch = channels if channels is not None else cv2.split(image)
+        green = cast(ImageU8, ch[1])
         if hint is not None:
             u, v = hint
             half = math.ceil(
@@ -297,17 +314,22 @@ class RobotDetector:
             u0, v0 = max(int(u) - half, 0), max(int(v) - half, 0)
             u1, v1 = min(int(u) + half + 1, w), min(int(v) + half + 1, h)
             if u1 - u0 > 4 and v1 - v0 > 4:
-                crop = image[v0:v1, u0:u1]
-                pose = self._detect(crop, cv2.split(crop), (u0, v0))
+                crop = [c[v0:v1, u0:u1] for c in ch]  # views: no copy
+                # One candidate per colour: if it is not the robot's, the whole frame is
+                # searched (with several candidates) anyway.
+                pose = self._detect(crop, green, (u0, v0), count=1)
                 if pose is not None:
                     return pose
-        return self._detect(image, channels if channels is not None else cv2.split(image))
+        return self._detect(ch, green)
 
     def _detect(
-        self, image: ImageU8, ch: Channels, off: tuple[int, int] = (0, 0)
+        self, ch: Channels, green: ImageU8, off: tuple[int, int] = (0, 0), count: int = 3
     ) -> RobotPose | None:
-        fronts = self._candidates(_chroma_signal(ch, *self._front), image, off)
-        rears = self._candidates(_chroma_signal(ch, *self._rear), image, off)
+        """The pose from the split image ``ch`` (maybe a crop at ``off``) with up to ``count``
+        candidates per colour; ``green``: the whole frame's green channel, for the noise
+        level."""
+        fronts = self._candidates(_chroma_signal(ch, *self._front), off, count)
+        rears = self._candidates(_chroma_signal(ch, *self._rear), off, count)
         if not fronts or not rears:
             missing = "front" if not fronts else "rear"
             self.reason = f"{missing} marker not in view"
@@ -338,8 +360,9 @@ class RobotDetector:
         # Propagate the centroid covariances: world = J * pixel for each disc; the midpoint
         # takes half of each, the heading d(theta)/d(front) = n = (-dy, dx) / d^2 = -d/d(rear).
         # (Plain float arithmetic: a handful of 2 x 2 products costs less than numpy calls.)
-        fa, fb, fd = _sandwich(jf, f.cov)
-        ra, rb, rd = _sandwich(jr, r.cov)
+        s2 = self.noise_level(green) ** 2
+        fa, fb, fd = _sandwich(jf, f.cov, s2)
+        ra, rb, rd = _sandwich(jr, r.cov, s2)
         n0, n1 = -dy / (dist * dist), dx / (dist * dist)
         sa, sb, sd = fa + ra, fb + rb, fd + rd
         da, db, dd = fa - ra, fb - rb, fd - rd

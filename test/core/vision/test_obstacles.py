@@ -146,6 +146,52 @@ def test_tracker_ids_stable_over_rendered_frames(world: World) -> None:
             assert math.dist(c, seen[i]) < 0.11
 
 
+def _same(a: list[ConvexPolygon], b: list[ConvexPolygon]) -> bool:
+    return len(a) == len(b) and all(
+        p.vertices.shape == q.vertices.shape and np.array_equal(p.vertices, q.vertices)
+        for p, q in zip(a, b, strict=True)
+    )
+
+
+def test_reuse_only_while_the_dark_mask_is_unchanged(world: World) -> None:
+    """In a stream the detector reuses its outlines across noise and robot motion, and
+    measures again as soon as an obstacle is covered, moved or added."""
+    cal = default_calibration(world.field_size)
+    render = Renderer(world, cal, RenderOptions(noise=6, blur=1.0, lighting=0.3))
+    rng = np.random.default_rng(3)
+    det = ObstacleDetector(cal, reuse=True)
+    fresh = ObstacleDetector(cal)
+    first = det.detect(render.render((0.4, 1.0, 0.0), rng))
+    assert (det.measured, det.reused) == (1, 0)
+    for k in range(1, 8):  # new noise, the robot moves: the same polygons, not re-measured
+        img = render.render((0.4 + 0.03 * k, 1.0, 0.1 * k), rng)
+        again = det.detect(img)
+        assert _same(again, first)
+        assert len(fresh.detect(img)) == len(first)
+    assert (det.measured, det.reused) == (1, 7)
+    for truth in world.obstacles:
+        assert best_iou(truth, again) >= 0.9
+    # Part of an obstacle hidden (a light grey patch over one corner): measured again.
+    img = render.render((0.4, 1.0, 0.0), rng)
+    truth = world.obstacles[0]
+    u, v = cal.world_to_pixel(truth.vertices[:1])[0]
+    img[int(v) - 4 : int(v) + 5, int(u) - 4 : int(u) + 5] = 150
+    covered = det.detect(img)
+    assert det.measured == 2
+    assert not _same(covered, first)
+    assert _same(covered, fresh.detect(img))
+    # A new obstacle: measured again, and found.
+    img = render.render((0.4, 1.0, 0.0), rng)
+    img[200:206, 40:46] = 20
+    added = det.detect(img)
+    assert det.measured == 3
+    assert len(added) == len(world.obstacles) + 1
+    # Back to the plain scene: measured once more, then reused.
+    det.detect(render.render((0.4, 1.0, 0.0), rng))
+    det.detect(render.render((0.5, 1.0, 0.0), rng))
+    assert (det.measured, det.reused) == (4, 8)
+
+
 def test_polygons_differ() -> None:
     a = _square(1, 1)
     assert not polygons_differ(a, _square(1.005, 1), 0.01)

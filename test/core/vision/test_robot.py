@@ -144,25 +144,63 @@ def test_a_stray_green_object_does_not_fool_the_pairing(world: World) -> None:
     assert math.hypot(found.x - 2.0, found.y - 1.1) < 0.01
 
 
-def test_covariance_is_consistent(world: World) -> None:
-    cal = default_calibration(world.field_size)
-    render = Renderer(world, cal, RenderOptions(noise=6.0, blur=0.8))
+def _wrapped(a: float) -> float:
+    return (a + math.pi) % (2 * math.pi) - math.pi
+
+
+@pytest.mark.parametrize(
+    ("opts", "tilt"),
+    [(RenderOptions(noise=6.0, blur=0.8), 0.0), (RenderOptions(noise=6.0, blur=1.0), 0.25)],
+)
+def test_covariance_matches_the_spread_over_noisy_frames(
+    world: World, opts: RenderOptions, tilt: float
+) -> None:
+    """One pose, 60 noise draws: the empirical variance of x, y and theta is within a factor
+    of 3 of the mean reported variance (measured: 0.9-1.4 times)."""
+    cal = default_calibration(world.field_size, tilt=tilt)
+    render = Renderer(world, cal, opts)
     loc = Localiser(cal)
     rng = np.random.default_rng(11)
-    errs, sds = [], []
-    for _ in range(40):
-        found = loc.locate_robot(render.render((1.0, 1.0, 0.3), rng))
+    pose = (1.0, 1.0, 0.3)  # next to the marker the robot top's edge: no help in the estimate
+    errs, covs = [], []
+    for _ in range(60):
+        found = loc.locate_robot(render.render(pose, rng))
         assert found is not None
         c = found.covariance
         assert c.shape == (3, 3)
         np.testing.assert_allclose(c, c.T)
         assert np.all(np.linalg.eigvalsh(c) > 0)
-        errs.append(found.theta - 0.3)
-        sds.append(math.sqrt(c[2, 2]))
-    # The reported heading std is conservative (the weighted-centroid formula ignores that
-    # blur averages noise and that edge weights are clipped) but not by more than 4 times.
-    ratio = float(np.std(errs)) / float(np.mean(sds))
-    assert 1 / 4 < ratio < 1.2
+        errs.append((found.x - pose[0], found.y - pose[1], _wrapped(found.theta - pose[2])))
+        covs.append(np.diag(c))
+    ratio = np.var(np.array(errs), axis=0) / np.mean(covs, axis=0)
+    assert np.all((ratio > 1 / 3) & (ratio < 3)), ratio
+
+
+@pytest.mark.parametrize(
+    ("opts", "tilt"),
+    [
+        (RenderOptions(noise=2.0, blur=0.7), 0.0),
+        (RenderOptions(noise=6.0, blur=1.0, lighting=0.3), 0.25),
+    ],
+)
+def test_covariance_matches_the_error_over_random_poses(
+    world: World, opts: RenderOptions, tilt: float
+) -> None:
+    """Random poses, one noisy frame each: the mean of error^2 / reported variance (bias
+    included, which dominates at low noise) is within a factor of 3 of 1 for x, y and theta
+    (measured: 0.6-1.2), i.e. the covariance is neither overconfident nor uselessly wide."""
+    cal = default_calibration(world.field_size, tilt=tilt)
+    render = Renderer(world, cal, opts)
+    loc = Localiser(cal)
+    rng = np.random.default_rng(5)
+    normalised = []
+    for pose in free_poses(world, 150, seed=5):
+        found = loc.locate_robot(render.render(pose, rng))
+        assert found is not None
+        err = np.array([found.x - pose[0], found.y - pose[1], _wrapped(found.theta - pose[2])])
+        normalised.append(err**2 / np.diag(found.covariance))
+    mean = np.mean(normalised, axis=0)
+    assert np.all((mean > 1 / 3) & (mean < 3)), mean
 
 
 def test_bigger_markers_work_too(world: World) -> None:
