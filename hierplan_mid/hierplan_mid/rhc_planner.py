@@ -46,7 +46,14 @@ from hierplan.errors import HierplanError
 from hierplan.ros.convert import msg_to_polygon, pose_to_xytheta, stamp_to_seconds
 from hierplan.ros.node import StatusPublisher, run_node
 from hierplan.ros.qos import COMMAND, LATCHED, POSE, TRAJECTORY
-from hierplan.trajectory import PlannerState, RecedingHorizonPlanner, RHCConfig
+from hierplan.trajectory import (
+    PlannerState,
+    RecedingHorizonPlanner,
+    RHCConfig,
+    SplineTrajectory,
+    clamp_wheels,
+    wheel_speeds,
+)
 from hierplan.trajectory.ocp import SOLVERS, OCPConfig
 from hierplan.world import Robot
 from hierplan_msgs.msg import BSplineTrajectory, FeasibleSetArray, PlannerStatus, WheelSpeeds
@@ -69,7 +76,72 @@ _RANGES: dict[str, tuple[float, float, float, str]] = {
     "robot_radius": (0.09, 0.0, 2.0, "robot radius, m (the sets are for the robot centre)"),
     "goal_tolerance": (0.05, 0.005, 1.0, "goal reached within this distance, m"),
     "pose_timeout": (0.5, 0.02, 30.0, "stop when no pose arrived for this long, s"),
+    "waypoint_tolerance": (
+        0.0,
+        0.0,
+        1.0,
+        "drop waypoints within this distance of the line through their neighbours (a grid "
+        "path's cell centres along a straight run), m; 0 keeps them all",
+    ),
+    "waypoint_lookahead": (
+        0.0,
+        0.0,
+        5.0,
+        "the first target is the first waypoint at least this far along the path from the "
+        "plan's start (or the last one), m; 0 keeps the next waypoint",
+    ),
 }
+
+
+def condition_waypoints(
+    waypoints: list[tuple[float, float]], tolerance: float, lookahead: float
+) -> list[tuple[float, float]]:
+    """The waypoints the OCP aims at, from a global plan's (start first, goal last).
+
+    The OCP's cost pulls the end of each plan towards the current waypoint, so a waypoint a
+    few centimetres ahead makes the robot crawl at the minimum speed: the best plan then
+    barely moves. A grid planner's path has one waypoint per cell and every replan (one per
+    cell the robot enters) starts again at the next one. So: waypoints closer than
+    ``tolerance`` to the line through their neighbours are dropped (Douglas-Peucker, ends
+    kept), then every waypoint after the start that lies less than ``lookahead`` along the
+    path from it, except the last. Safety does not depend on waypoints: the feasible sets
+    constrain every plan, and a target beyond the current set is pulled into its overlap
+    with the next one.
+    """
+    pts = [(float(x), float(y)) for x, y in waypoints]
+    if len(pts) > 2 and tolerance > 0.0:
+        pts = _douglas_peucker(pts, tolerance)
+    if len(pts) > 2 and lookahead > 0.0:
+        run, keep = 0.0, 1
+        for i in range(1, len(pts) - 1):
+            run += math.dist(pts[i - 1], pts[i])
+            if run >= lookahead:
+                break
+            keep = i + 1
+        pts = [pts[0], *pts[keep:]]
+    return pts
+
+
+def _douglas_peucker(pts: list[tuple[float, float]], tol: float) -> list[tuple[float, float]]:
+    """Ramer-Douglas-Peucker simplification of a polyline (first and last points kept)."""
+    (ax, ay), (bx, by) = pts[0], pts[-1]
+    dx, dy = bx - ax, by - ay
+    norm = math.hypot(dx, dy)
+    best, index = -1.0, 0
+    for i in range(1, len(pts) - 1):
+        px, py = pts[i]
+        if norm > 0.0:
+            d = abs(dy * (px - ax) - dx * (py - ay)) / norm
+        else:
+            d = math.hypot(px - ax, py - ay)
+        if d > best:
+            best, index = d, i
+    if best <= tol:
+        return [pts[0], pts[-1]]
+    left = _douglas_peucker(pts[: index + 1], tol)
+    return left[:-1] + _douglas_peucker(pts[index:], tol)
+
+
 _STRUCTURAL = {"horizon", "max_wheel_speed", "min_wheel_speed", "wheel_separation", "solver"}
 
 
@@ -119,6 +191,8 @@ class RhcPlannerNode(Node):
         self._last_solve: float | None = None  # node-clock time the last solve began
         # Stamp of the pose the followed trajectory was solved from (WheelSpeeds' stamp).
         self._traj_stamp: Time | None = None
+        # The end-of-trajectory stop (see _end_guard): (trajectory, start time, local time).
+        self._end_stop: tuple[SplineTrajectory, float, float] | None = None
         self._plan_id: int | None = None
         self._plan: tuple[list[Any], list[tuple[float, float]]] | None = None
         self._new_plan = False
@@ -229,6 +303,7 @@ class RhcPlannerNode(Node):
                 PlannerStatus.INVALID_INPUT, "feasible_sets: need >= 2 finite waypoints"
             )
             return
+        wps = condition_waypoints(wps, self._p("waypoint_tolerance"), self._p("waypoint_lookahead"))
         with self._lock:
             self._plan = (sets, wps)
             self._plan_id = msg.plan_id
@@ -378,11 +453,56 @@ class RhcPlannerNode(Node):
             stamp = self._traj_stamp
             if planner.trajectory is None:
                 stamp = None
-            ul, ur = planner.command(now)
+            ul, ur = self._end_guard(planner, now)
         elif stale and pose_time is not None and planner is not None:
             # Between solves: stop at once, the next solve reports STALE_INPUT.
             planner.halt()
         self.publish_wheels(ul, ur, stamp)
+
+    def _end_guard(self, planner: RecedingHorizonPlanner, now: float) -> tuple[float, float]:
+        """The planner's command at ``now``, but never past the end of the followed trajectory.
+
+        Past its end the planner keeps the end's wheel speeds (its local time is clamped to
+        the horizon), so a robot whose solves keep failing, or take longer than the rest of
+        the trajectory (a loaded machine: seconds), would drive on, out of its feasible sets.
+        When no newer trajectory replaced the followed one and at most half a stop time is
+        left of it, this begins a controlled stop of its own along the same path: both wheel
+        speeds fall linearly to 0 over ``stop_time`` while the local time advances by the
+        distance actually covered, so the robot stops on the certified curve, at its end at
+        the latest. A new trajectory ends it.
+        """
+        traj = planner.trajectory
+        if traj is None or planner.stopping:
+            self._end_stop = None
+            return planner.command(now)
+        stop = self._end_stop
+        if stop is not None and stop[0] is not traj:
+            stop = self._end_stop = None
+        ts = planner.config.stop_time
+        horizon = traj.basis.horizon
+        if stop is None:
+            if traj.end_time - now > 0.5 * ts + 1.0 / self._p("command_rate"):
+                return planner.command(now)
+            tau0 = min(max(now - traj.start_time, 0.0), horizon)
+            stop = self._end_stop = (traj, now, tau0)
+            self.status.set(
+                PlannerStatus.SOLVER_FAILED,
+                "no new trajectory before the end of the followed one: controlled stop",
+            )
+        _, t0, tau0 = stop
+        e = max(0.0, now - t0)
+        if e >= ts:
+            return 0.0, 0.0
+        tau = min(tau0 + e - 0.5 * e * e / ts, horizon)
+        ul, ur = wheel_speeds(
+            traj.local(tau, 1), traj.local(tau, 2), planner.robot.wheel_separation
+        )
+        scale = 1.0 - e / ts
+        ul_s, ur_s = scale * float(ul), scale * float(ur)
+        robot = planner.robot
+        if robot.min_wheel_speed > 0 and min(ul_s, ur_s) < robot.min_wheel_speed:
+            return 0.0, 0.0  # cannot creep below the minimum: stop the motors
+        return clamp_wheels(ul_s, ur_s, robot)
 
     def publish_wheels(self, left: float, right: float, stamp: Time | None = None) -> None:
         """Publish one WheelSpeeds command (m/s), stamped with ``stamp`` (the pose its

@@ -168,8 +168,19 @@ def scenario_graph(cfg: GraphConfig, root: Path | None = None) -> list[NodeSpec]
         params["rhc_planner"]["command_rate"] = max(10.0, 50.0 / k)
     if cfg.unknown and world.unknown is not None:
         # The grid of the paper's unknown-map experiment: cells of field width / grid columns.
-        params["global_planner"]["grid_resolution"] = world.width / world.unknown.grid_cells[0]
+        cell = world.width / world.unknown.grid_cells[0]
+        params["global_planner"]["grid_resolution"] = cell
         params["global_planner"]["sensor_horizon"] = int(world.unknown.sensor_horizon)
+        # The grid planner's waypoints are cell centres and it replans in every new cell; the
+        # rhc_planner aiming at the next centre, a few cm ahead, would crawl at its minimum
+        # speed (and stall in the detours near the goal). Straight runs collapse to their ends
+        # (half a cell) and the first target is at least 4 cells along the path.
+        params["rhc_planner"]["waypoint_tolerance"] = 0.5 * cell
+        params["rhc_planner"]["waypoint_lookahead"] = 4.0 * cell
+        # A pose gap of 0.5 s (the default timeout) on a loaded machine stopped the robot at
+        # once in the middle of a turn in a 0.4 m passage, facing a wall it cannot turn away
+        # from without reversing; a longer gap is still a stop.
+        params["rhc_planner"]["pose_timeout"] = 1.0
     specs = []
     for name, (package, executable) in NODE_PACKAGES.items():
         p = params[name]

@@ -80,6 +80,14 @@ def test_unknown_scenario_and_overrides(tmp_path: Path) -> None:
     assert float(by["global_planner"]["grid_resolution"]) == pytest.approx(2.5 / 50)
     assert by["global_planner"]["sensor_horizon"] == "10"
     assert by["rhc_planner"]["horizon"] == "2.5"
+    # Grid waypoints: straight runs collapsed (half a cell), first target 4 cells ahead, and
+    # a longer pose timeout (see graph.py); the known map keeps the node's defaults.
+    assert float(by["rhc_planner"]["waypoint_tolerance"]) == pytest.approx(0.5 * 2.5 / 50)
+    assert float(by["rhc_planner"]["waypoint_lookahead"]) == pytest.approx(4 * 2.5 / 50)
+    assert float(by["rhc_planner"]["pose_timeout"]) == pytest.approx(1.0)
+    known = {s.name: params_of(s.argv) for s in scenario_graph(GraphConfig(), root=tmp_path)}
+    assert "waypoint_lookahead" not in known["rhc_planner"]
+    assert "pose_timeout" not in known["rhc_planner"]
 
 
 def test_world_path_is_made_absolute(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
