@@ -7,7 +7,10 @@ or with ``world_file`` the simulated camera's default calibration of that world 
 ``height``, ``perspective`` must match the ``sim_camera``'s).
 
 Output: ``robot_pose`` (PoseStamped, frame map, stamp = the image's, QoS POSE) for every frame
-in which the robot is found; ``obstacles`` (hierplan_msgs/ObstacleArray, LATCHED, ids stable
+in which the robot is found, and with it ``robot_pose_cov`` (PoseWithCovarianceStamped, same
+pose and stamp, QoS POSE): the 6 x 6 covariance over (x, y, z, roll, pitch, yaw), the x, y, yaw
+block measured (:meth:`RobotPose.covariance_6x6`), z, roll and pitch given a large variance
+(unobserved); ``obstacles`` (hierplan_msgs/ObstacleArray, LATCHED, ids stable
 across frames) whenever the obstacle set changes by more than ``obstacle_tolerance`` and every
 ``obstacle_period`` seconds; ``planner_status``: OK, NO_POSE (robot not in view, why),
 INVALID_INPUT (bad encoding, wrong size, unreadable frame, bad calibration) or STALE_INPUT (no
@@ -22,7 +25,7 @@ from typing import Any
 
 import cv2
 import numpy as np
-from geometry_msgs.msg import PoseStamped
+from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped
 from rcl_interfaces.msg import (
     FloatingPointRange,
     IntegerRange,
@@ -113,12 +116,13 @@ class LocaliserNode(Node):
             rw("republish obstacles at least this often, s", **frange(0.05, 3600.0)),
         )
         self.declare_parameter(
-            "obstacle_every", 3, rw("detect obstacles every N-th frame", **irange(1, 1000))
+            "obstacle_every", 1, rw("detect obstacles every N-th frame", **irange(1, 1000))
         )
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
         self._status = StatusPublisher(self)
         self._pose_pub = self.create_publisher(PoseStamped, "robot_pose", POSE)
+        self._cov_pub = self.create_publisher(PoseWithCovarianceStamped, "robot_pose_cov", POSE)
         self._obs_pub = self.create_publisher(ObstacleArray, "obstacles", LATCHED)
         self._lock = threading.Lock()
         self._tracker = ObstacleTracker()
@@ -240,7 +244,13 @@ class LocaliserNode(Node):
             result = loc.process(img, with_obstacles=with_obstacles)
             if result.robot is not None:
                 r = result.robot
-                self._pose_pub.publish(pose_stamped(r.x, r.y, r.theta, stamp))
+                pose = pose_stamped(r.x, r.y, r.theta, stamp)
+                cov = PoseWithCovarianceStamped()
+                cov.header = pose.header
+                cov.pose.pose = pose.pose
+                cov.pose.covariance = r.covariance_6x6()
+                self._pose_pub.publish(pose)
+                self._cov_pub.publish(cov)
                 self._status.set(PlannerStatus.OK, "localising")
             else:
                 self._status.set(PlannerStatus.NO_POSE, f"robot not found: {result.reason}")

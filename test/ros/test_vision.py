@@ -22,7 +22,7 @@ def _status_codes(box: list[Any], node: str) -> list[int]:
 
 
 def test_closed_loop_pose_and_obstacles(graph: Graph, probe: Probe) -> None:
-    from geometry_msgs.msg import PoseStamped
+    from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped
 
     from hierplan.ros.convert import msg_to_polygon, pose_stamped, pose_to_xytheta, stamp_to_seconds
     from hierplan.ros.qos import LATCHED, POSE, STATUS
@@ -33,8 +33,9 @@ def test_closed_loop_pose_and_obstacles(graph: Graph, probe: Probe) -> None:
     graph.start_node("sim_camera", "hierplan_vision", "sim_camera",
                      params={"world_file": "paper_known", "noise": 3.0, "blur": 0.8, "seed": 1})  # fmt: skip
     loc = graph.start_node("localiser", "hierplan_vision", "localiser",
-                           params={"world_file": "paper_known", "obstacle_every": 1})  # fmt: skip
+                           params={"world_file": "paper_known"})  # fmt: skip
     poses = probe.subscribe("robot_pose", PoseStamped, POSE)
+    covs = probe.subscribe("robot_pose_cov", PoseWithCovarianceStamped, POSE)
     obstacles = probe.subscribe("obstacles", ObstacleArray, LATCHED)
     status = probe.subscribe("planner_status", PlannerStatus, STATUS)
     # No ground truth yet: the camera shows the empty field, the localiser says NO_POSE.
@@ -45,6 +46,7 @@ def test_closed_loop_pose_and_obstacles(graph: Graph, probe: Probe) -> None:
     )
     probe.spin_until(lambda: any("robot not found" in m.message for m in status), 10.0, "reason")
     assert poses == []
+    assert covs == []
     first = obstacles[-1]
     assert first.header.frame_id == "map"
     assert len(first.obstacles) == len(world.obstacles)
@@ -69,6 +71,44 @@ def test_closed_loop_pose_and_obstacles(graph: Graph, probe: Probe) -> None:
     last = poses[-1]
     assert last.header.frame_id == "map"
     assert stamp_to_seconds(last.header.stamp) > 0
+    # robot_pose_cov: the same pose with the same stamp, and a 6 x 6 covariance whose
+    # (x, y, yaw) block is the measured one and whose z, roll, pitch are unobserved.
+    probe.spin_until(
+        lambda: any(c.header.stamp == last.header.stamp for c in covs),
+        10.0,
+        "robot_pose_cov with the stamp of a robot_pose",
+    )
+    twin = next(c for c in covs if c.header.stamp == last.header.stamp)
+    assert twin.header.frame_id == "map"
+    assert pose_to_xytheta(twin.pose) == pose_to_xytheta(last)
+    c = np.array(twin.pose.covariance).reshape(6, 6)
+    np.testing.assert_array_equal(c, c.T)
+    assert np.all(np.diag(c)[[2, 3, 4]] >= 1e3)
+    block = c[np.ix_([0, 1, 5], [0, 1, 5])]
+    assert np.all(np.linalg.eigvalsh(block) > 0)
+    sd_xy, sd_yaw = np.sqrt(np.diag(block)[:2]), math.sqrt(block[2, 2])
+    assert np.all((sd_xy > 1e-5) & (sd_xy < 5e-3))  # 0.01-5 mm: pixel 1.2 cm, sub-pixel fits
+    assert 1e-4 < sd_yaw < math.radians(3)
+    for k in (2, 3, 4):  # z, roll, pitch: no cross terms
+        assert np.count_nonzero(c[k]) == 1
+        assert np.count_nonzero(c[:, k]) == 1
+
+    # Every covariance belongs to a published pose; the poses at the target are within a few
+    # reported standard deviations of the ground truth (the strict consistency test over many
+    # frames is in test/core/vision/test_robot.py).
+    def key(m: Any) -> tuple[int, int]:
+        return (m.header.stamp.sec, m.header.stamp.nanosec)
+
+    by_stamp = {key(m): m for m in poses}
+    assert all(key(m) in by_stamp for m in covs)
+    z2 = []
+    for m in covs[-20:]:
+        x, y, _ = pose_to_xytheta(m.pose)
+        if math.hypot(x - target[0], y - target[1]) < 0.01:
+            cm = np.array(m.pose.covariance).reshape(6, 6)
+            z2.append([(x - target[0]) ** 2 / cm[0, 0], (y - target[1]) ** 2 / cm[1, 1]])
+    assert z2
+    assert np.all(np.mean(z2, axis=0) < 25), z2
     probe.spin_until(
         lambda: _status_codes(status, "localiser")[-1:] == [PlannerStatus.OK], 10.0, "OK"
     )

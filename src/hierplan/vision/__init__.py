@@ -19,11 +19,12 @@ from hierplan.vision.obstacles import (
     polygons_differ,
 )
 from hierplan.vision.render import Renderer, RenderOptions, render_frame
-from hierplan.vision.robot import RobotDetector, RobotPose
+from hierplan.vision.robot import UNOBSERVED_VARIANCE, RobotDetector, RobotPose
 from hierplan.vision.scene import MarkerSpec, SceneStyle
 
 __all__ = [
     "ENCODINGS",
+    "UNOBSERVED_VARIANCE",
     "Calibration",
     "CalibrationError",
     "ImageError",

@@ -26,7 +26,7 @@ from hierplan.vision.calibration import Calibration
 from hierplan.vision.errors import VisionError
 from hierplan.vision.scene import BGR, MarkerSpec
 
-__all__ = ["Blob", "RobotDetector", "RobotPose"]
+__all__ = ["UNOBSERVED_VARIANCE", "Blob", "RobotDetector", "RobotPose"]
 
 FloatArray = NDArray[np.float64]
 ImageU8 = NDArray[np.uint8]
@@ -34,6 +34,10 @@ ImageU8 = NDArray[np.uint8]
 _CV: Any = cv2
 #: ``cv2.split`` of a BGR image.
 Channels = Sequence[Any]
+#: Variance (m^2, rad^2) given to z, roll and pitch in a 6 x 6 pose covariance: the camera
+#: does not observe them. Large rather than zero (the usual ROS practice for an unmeasured
+#: component), so that a fusing filter ignores them instead of trusting a made-up zero.
+UNOBSERVED_VARIANCE = 1.0e6
 
 
 @dataclass(frozen=True)
@@ -48,6 +52,18 @@ class RobotPose:
     covariance: FloatArray
     front_px: tuple[float, float]
     rear_px: tuple[float, float]
+
+    def covariance_6x6(self, unobserved: float = UNOBSERVED_VARIANCE) -> list[float]:
+        """The covariance as ``geometry_msgs/PoseWithCovariance`` wants it: 36 floats, row
+        major over (x, y, z, roll, pitch, yaw); (x, y, yaw) from :attr:`covariance`, the
+        diagonal of z, roll and pitch ``unobserved``, their cross terms 0."""
+        out = [0.0] * 36
+        for i, k in enumerate((0, 1, 5)):
+            for j, m in enumerate((0, 1, 5)):
+                out[6 * k + m] = float(self.covariance[i, j])
+        for k in (2, 3, 4):
+            out[7 * k] = float(unobserved)
+        return out
 
 
 @dataclass(frozen=True)

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from hierplan.vision import (
+    UNOBSERVED_VARIANCE,
     ImageError,
     Localiser,
     MarkerSpec,
@@ -201,6 +202,25 @@ def test_covariance_matches_the_error_over_random_poses(
         normalised.append(err**2 / np.diag(found.covariance))
     mean = np.mean(normalised, axis=0)
     assert np.all((mean > 1 / 3) & (mean < 3)), mean
+
+
+def test_covariance_6x6_layout(world: World) -> None:
+    """Row-major (x, y, z, roll, pitch, yaw): the measured (x, y, theta) block in rows and
+    columns 0, 1, 5; z, roll, pitch unobserved (large variance, no cross terms)."""
+    cal = default_calibration(world.field_size)
+    img = Renderer(world, cal, RenderOptions(noise=4.0)).render(
+        (2.0, 1.2, 0.7), np.random.default_rng(2)
+    )
+    found = Localiser(cal).locate_robot(img)
+    assert found is not None
+    c = np.array(found.covariance_6x6()).reshape(6, 6)
+    obs = [0, 1, 5]
+    np.testing.assert_array_equal(c[np.ix_(obs, obs)], found.covariance)
+    np.testing.assert_array_equal(np.diag(c)[[2, 3, 4]], [UNOBSERVED_VARIANCE] * 3)
+    off = c - np.diag(np.diag(c))
+    assert not off[[2, 3, 4]].any()
+    assert not off[:, [2, 3, 4]].any()
+    assert found.covariance_6x6(unobserved=5.0)[14] == 5.0  # z's variance, index 6 * 2 + 2
 
 
 def test_bigger_markers_work_too(world: World) -> None:
