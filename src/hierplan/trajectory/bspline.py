@@ -19,6 +19,7 @@ Design matrices (value and derivatives at given times) are built once per struct
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 from functools import cached_property
 
@@ -119,11 +120,32 @@ class SplineBasis:
             m[bad] = f(t[bad])
         return np.asarray(m, dtype=np.float64)
 
+    def dense_grid(self, samples_per_piece: int) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Design matrices of a dense check grid, built once per structure and cached.
+
+        Returns ``(M_pieces, M1, M2)``: ``M_pieces`` stacks ``samples_per_piece`` evenly spaced
+        times of every piece in order (piece ``j`` is rows ``j*k .. (j+1)*k - 1``), ``M1`` and
+        ``M2`` are the first and second derivatives on ``pieces * k + 1`` evenly spaced times
+        over the horizon.
+        """
+        return _dense_grid(self, samples_per_piece)
+
     def fit(self, times: ArrayLike, points: ArrayLike) -> FloatArray:
         """Least-squares control points (n x 2) of the curve through ``points`` at ``times``."""
         m = self.design(times)
         sol, *_ = np.linalg.lstsq(m, np.asarray(points, dtype=np.float64), rcond=None)
         return np.asarray(sol, dtype=np.float64)
+
+
+@functools.lru_cache(maxsize=256)
+def _dense_grid(basis: SplineBasis, k: int) -> tuple[FloatArray, FloatArray, FloatArray]:
+    bp = basis.breakpoints
+    tp = np.concatenate([np.linspace(bp[j], bp[j + 1], k) for j in range(basis.pieces)])
+    t = np.linspace(0.0, basis.horizon, basis.pieces * k + 1)
+    out = (basis.design(tp), basis.design(t, 1), basis.design(t, 2))
+    for m in out:
+        m.setflags(write=False)
+    return out
 
 
 @dataclass(frozen=True)

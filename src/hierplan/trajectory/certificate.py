@@ -72,22 +72,24 @@ def certify(
             # control-point step (see FeasibleSetOCP.solve); allow exactly that much here.
             kn = basis.knots
             slack0 += (kn[basis.degree + 1] - kn[1]) / basis.degree * robot.max_wheel_speed
+    # Dense samples through design matrices cached per structure (a matrix product each).
+    m_pieces, m1, m2 = basis.dense_grid(samples_per_piece)
+    xy_all = m_pieces @ cp
     for j, s in enumerate(piece_sets):
         allow = tol + (slack0 if j == 0 else 0.0)
-        pts = cp[list(basis.support(j))]
+        pts = cp[basis.support(j).start : basis.support(j).stop]
         m = float(np.min(s.b[None, :] - pts @ s.A.T))
         worst = min(worst, m)
         if m < -allow and not reason:
             reason = f"control point of piece {j} is {-m:.2e} m outside its set"
-        t = np.linspace(basis.breakpoints[j], basis.breakpoints[j + 1], samples_per_piece)
-        xy = traj.local(t)
+        xy = xy_all[j * samples_per_piece : (j + 1) * samples_per_piece]
         md = float(np.min(s.b[None, :] - xy @ s.A.T))
         if md < -allow and not reason:
             reason = f"piece {j} leaves its set by {-md:.2e} m"
-    t = np.linspace(0.0, basis.horizon, basis.pieces * samples_per_piece + 1)
-    d1, d2 = traj.local(t, 1), traj.local(t, 2)
+    d1, d2 = m1 @ cp, m2 @ cp
     v = np.hypot(d1[:, 0], d1[:, 1])
-    ul, ur = wheel_speeds(d1, d2, robot.wheel_separation)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ul, ur = wheel_speeds(d1, d2, robot.wheel_separation)
     lo = float(np.nanmin(np.minimum(ul, ur))) if np.all(v > 0) else -math.inf
     hi = float(np.nanmax(np.maximum(ul, ur))) if np.all(v > 0) else math.inf
     vmin = float(v.min())
@@ -99,7 +101,7 @@ def certify(
         elif hi > robot.max_wheel_speed + tol:
             reason = f"a wheel speed {hi:.4f} m/s is above the maximum {robot.max_wheel_speed}"
     if state is not None and not reason:
-        p = traj.local(0.0)
+        p = cp[0]  # a clamped spline starts at its first control point
         th = math.atan2(float(d1[0, 1]), float(d1[0, 0]))
         err = abs(math.remainder(th - state.theta, 2 * math.pi))
         if math.hypot(float(p[0]) - state.x, float(p[1]) - state.y) > 1e-3:

@@ -46,7 +46,7 @@ import math
 import os
 import time
 from collections.abc import Iterator, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import casadi as ca
@@ -64,7 +64,7 @@ __all__ = ["SOLVERS", "FeasibleSetOCP", "InitialState", "OCPConfig", "OCPResult"
 FloatArray = NDArray[np.float64]
 
 #: Solver back ends accepted by :class:`OCPConfig` (``nlpsol`` plugin names).
-SOLVERS = ("ipopt", "sqpmethod")
+SOLVERS = ("sqpmethod", "ipopt")
 
 
 @contextlib.contextmanager
@@ -98,8 +98,13 @@ class OCPConfig:
             ``u_max`` so the dense-grid certificate holds between collocation points.
         set_margin: metres kept between the control points and the set boundaries.
         accel_weight: weight of the acceleration smoothness term.
-        solver: ``"ipopt"`` or ``"sqpmethod"`` (qpOASES QPs).
-        max_iter: solver iteration limit.
+        solver: ``"sqpmethod"`` (the default: CasADi's SQP with qpOASES QPs on a
+            preconditioned problem, with IPOPT as the fallback of every failed solve) or
+            ``"ipopt"`` (IPOPT only). See :func:`_build` for why.
+        max_iter: IPOPT iteration limit.
+        sqp_max_iter: SQP iteration limit (a warm step needs 2-5; beyond this IPOPT takes over).
+        fast_cold: with ``solver="sqpmethod"``, try the SQP on cold solves too (first plan,
+            retries) before IPOPT.
         max_set_edges: rows of the structure built by :meth:`FeasibleSetOCP.warm_up`.
         continuity_weight: > 0: speed and acceleration continuity with the previous plan as a
             penalty of this weight (never makes a problem infeasible; the default); 0: as hard
@@ -115,10 +120,12 @@ class OCPConfig:
     wheel_margin_fraction: float = 0.03
     set_margin: float = 1e-3
     accel_weight: float = 1e-2
-    solver: str = "ipopt"
+    solver: str = "sqpmethod"
     max_iter: int = 40
+    sqp_max_iter: int = 20
     max_set_edges: int = 4
     continuity_weight: float = 10.0
+    fast_cold: bool = True
 
     @property
     def piece_time(self) -> float:
@@ -155,8 +162,10 @@ class OCPConfig:
             )
         if not (math.isfinite(self.continuity_weight) and self.continuity_weight >= 0):
             raise PlanInputError(f"continuity_weight must be >= 0, got {self.continuity_weight}")
-        if self.max_iter < 1:
-            raise PlanInputError(f"max_iter must be >= 1, got {self.max_iter}")
+        if self.max_iter < 1 or self.sqp_max_iter < 1:
+            raise PlanInputError(
+                f"max_iter and sqp_max_iter must be >= 1, got {self.max_iter}, {self.sqp_max_iter}"
+            )
         self.basis()  # raises SplineError on a bad spline
 
 
@@ -273,13 +282,43 @@ class _Structure:
         v0 = h[0] * s10[0] + h[1] * s10[1]
         f = f + wc * ((v0 - vprev) ** 2 / umax**2 + ca.sumsqr(s20 - acc) / acc_scale**2)
         P = ca.vertcat(p0, h, tgt, acc, vprev, wc, ca.vec(A), b)
-        self.cost_fn = ca.Function("terminal", [ca.vec(X), P], [ca.sumsqr(ST - tgt)])
+        #: ``S(T) = end_row @ P``: the terminal point, for the reported cost-to-go.
+        self.end_row = basis.design([basis.horizon])[0]
         x = ca.vec(X)  # column-major: all x coordinates, then all y
         nlp = {"x": x, "p": P, "f": f, "g": G}
-        # Cold solves (first plan, retries) always use IPOPT, whose restoration phase copes with
-        # a poor guess; warm receding-horizon steps use ``cfg.solver`` (see _build).
+        # IPOPT (cold options) is always built: it is the solver of ``solver="ipopt"`` cold
+        # solves and the fallback of every failed SQP solve, since its restoration phase copes
+        # with a poor guess or an inconsistent linearisation.
         self.solver = _build(nlp, "ipopt", cfg.max_iter, warm=False)
-        self.warm_solver = _build(nlp, cfg.solver, cfg.max_iter, warm=True)
+        self.scale: FloatArray | None = None
+        if cfg.solver == "ipopt":
+            self.warm_solver = _build(nlp, "ipopt", cfg.max_iter, warm=True)
+        else:
+            # The SQP works on the free control points (P0 is the measured position),
+            # preconditioned so that the cost Hessian is the identity: its quasi-Newton
+            # Hessian starts from the identity at every call, which is then the right curvature
+            # instead of one off by orders of magnitude (many fewer iterations).
+            fg = ca.Function("fg", [x, P], [f, G])
+            hess = ca.Function("hf", [x, P], [ca.hessian(f, x)[0]])
+            free = [i for i in range(2 * n) if i not in (0, n)]
+            hf = np.zeros((2 * n, 2 * n))
+            for hx in ((1.0, 0.0), (0.0, 1.0)):
+                pv = np.zeros(P.shape[0])
+                pv[2:4] = hx
+                pv[9] = cfg.continuity_weight
+                hf += 0.5 * np.asarray(hess(np.zeros(2 * n), pv))
+            w, V = np.linalg.eigh(hf[np.ix_(free, free)])
+            w = np.maximum(w, 1e-4 * float(w.max()))
+            self.scale = (V / np.sqrt(w)) @ V.T  # x_free = scale @ z
+            self.unscale = (V * np.sqrt(w)) @ V.T
+            self.free = np.array(free)
+            z = ca.SX.sym("z", len(free))
+            xf = ca.mtimes(ca.DM(self.scale), z)
+            xfull = ca.vertcat(P[0], xf[: n - 1], P[1], xf[n - 1 :])
+            f2, g2 = fg(xfull, P)
+            self.warm_solver = _build(
+                {"x": z, "p": P, "f": f2, "g": g2}, cfg.solver, cfg.sqp_max_iter, warm=True
+            )
         self.n, self.N, self.n_ineq, self.ng = n, N, n_ineq, int(G.shape[0])
         self.vmin, self.umax = vmin, umax
         # Distance from P0 to P1 at full speed: S'(0) = d (P1 - P0) / (t_{d+1} - t_1).
@@ -300,8 +339,11 @@ def _build(nlp: dict[str, Any], solver: str, max_iter: int, warm: bool) -> Any:
 
     ``"sqpmethod"`` is CasADi's SQP with a BFGS Hessian (always positive definite, so no
     convexification of the indefinite Lagrangian is needed) and the dense active-set QP solver
-    DAQP: on this small, warm-started problem it needs a few cheap iterations where IPOPT's
-    interior point needs ~10-20 iterations of ~1-2 ms each (measured in bench_trajectory).
+    qpOASES. It is called on the preconditioned problem of :class:`_Structure` (cost Hessian =
+    identity, where BFGS starts), so a warm receding-horizon step takes 2-5 iterations of a few
+    tenths of a millisecond; IPOPT needs 7-15 iterations and several milliseconds of fixed
+    overhead per call (measured in bench_trajectory). DAQP as the QP solver was slower per
+    iteration here, OSQP and qrqp did not converge reliably.
     """
     if solver == "ipopt":
         # A loose tolerance and the adaptive barrier update: about 40 % less CPU per step on
@@ -343,11 +385,15 @@ def _build(nlp: dict[str, Any], solver: str, max_iter: int, warm: bool) -> Any:
             "error_on_fail": False,
             "max_iter": max_iter,
             "hessian_approximation": "limited-memory",
-            "elastic_mode": True,
+            # Elastic mode (a relaxed QP when the linearisation is inconsistent) cost time on
+            # every step and rescued none in the benchmark; IPOPT is the fallback instead.
+            "elastic_mode": False,
+            # Feasibility tight, optimality loose: the plan is re-solved every period, and
+            # what makes it safe is the certificate, not the last digit of the cost.
             "tol_pr": 1e-7,
-            "tol_du": 1e-4,
-            "qpsol": "daqp",
-            "qpsol_options": {"error_on_fail": False},
+            "tol_du": 1e-3,
+            "qpsol": "qpoases",
+            "qpsol_options": {"printLevel": "none", "error_on_fail": False},
         }
     with quiet():  # qpOASES prints a banner when it is created
         return ca.nlpsol("ocp", solver, nlp, opts)
@@ -366,7 +412,8 @@ class FeasibleSetOCP:
         self.config.validate()
         self.basis = self.config.basis()
         self._structures: dict[tuple[int, int], _Structure] = {}
-        self._duals: dict[int, tuple[FloatArray, FloatArray]] = {}
+        self._duals: dict[tuple[int, bool], tuple[Any, Any]] = {}
+        self._bounds: dict[tuple[bytes, bytes], tuple[Any, Any]] = {}
 
     def phase_basis(self, phase: float) -> SplineBasis:
         """The spline of a solve at ``phase`` (s): see :meth:`OCPConfig.basis`."""
@@ -466,20 +513,65 @@ class FeasibleSetOCP:
         lbx[n] = ubx[n] = p0[1]
         x0 = guess.T.ravel().copy()
         x0[0], x0[n] = p0
-        t0, c0 = time.perf_counter(), time.process_time()
-        args: dict[str, Any] = {"x0": x0, "p": p, "lbg": lbg, "ubg": ubg, "lbx": lbx, "ubx": ubx}
-        solver = st.solver
+        # The constraint bounds take a handful of patterns: convert each to a CasADi matrix once
+        # (the conversion of a few hundred numbers costs more than a warm SQP iteration).
+        key = (lbg.tobytes(), ubg.tobytes())
+        bounds = self._bounds.get(key)
+        if bounds is None:
+            bounds = self._bounds[key] = (ca.DM(lbg), ca.DM(ubg))
+        args: dict[str, Any] = {
+            "x0": x0,
+            "p": p,
+            "lbg": bounds[0],
+            "ubg": bounds[1],
+            "lbx": lbx,
+            "ubx": ubx,
+        }
+        fast = cfg.solver != "ipopt" and (warm or cfg.fast_cold)
+        solver = st.warm_solver if warm or fast else st.solver
         if warm:
-            solver = st.warm_solver
             # The phases of one edge count share the constraint layout: the multipliers of the
             # previous step (whatever its phase) are the best start.
-            duals = self._duals.get(st.m)
+            duals = self._duals.get((st.m, fast))
             if duals is not None:
                 args["lam_x0"], args["lam_g0"] = duals
+        if fast and st.scale is not None:
+            fargs = dict(args)
+            fargs["x0"] = st.unscale @ x0[st.free]
+            del fargs["lbx"], fargs["ubx"]
+            res = self._run(st, solver, fargs, fast, piece_sets, state, start_time)
+        else:
+            res = self._run(st, solver, args, fast, piece_sets, state, start_time)
+        if fast and not res.ok:
+            # IPOPT as the fallback of the fast solver: its restoration phase copes with what
+            # the SQP cannot (an inconsistent linearisation, a poor start).
+            args.pop("lam_x0", None)
+            args.pop("lam_g0", None)
+            res2 = self._run(st, st.solver, args, False, piece_sets, state, start_time)
+            res = replace(
+                res2,
+                status=f"{res2.status} (IPOPT, after the SQP: {res.status})",
+                iterations=res.iterations + res2.iterations,
+                solve_ms=res.solve_ms + res2.solve_ms,
+                cpu_ms=res.cpu_ms + res2.cpu_ms,
+            )
+        return res
+
+    def _run(
+        self,
+        st: _Structure,
+        solver: Any,
+        args: dict[str, Any],
+        fast: bool,
+        piece_sets: Sequence[ConvexPolygon],
+        state: InitialState,
+        start_time: float,
+    ) -> OCPResult:
+        """One solver call and the certificate of its result (timed together)."""
+        n, p = st.n, args["p"]
+        t0, c0 = time.perf_counter(), time.process_time()
         with quiet():
             sol = solver(**args)
-        ms = (time.perf_counter() - t0) * 1e3
-        cpu = (time.process_time() - c0) * 1e3
         try:
             stats = solver.stats()
         except RuntimeError:  # some plugins fail to report a status string on error
@@ -487,19 +579,23 @@ class FeasibleSetOCP:
         status = str(stats.get("return_status", "unknown"))
         iters = int(stats.get("iter_count", -1))
         xs = np.asarray(sol["x"], dtype=np.float64).ravel()
+        if fast and st.scale is not None:
+            full = np.empty(2 * n)
+            full[[0, n]] = p[0:2]
+            full[st.free] = st.scale @ xs
+            xs = full
         cp = xs.reshape(2, n).T.copy()
-        cost = float(st.cost_fn(xs, p))
+        cost = float(np.sum((st.end_row @ cp - p[4:6]) ** 2))
         # The certificate below is what makes a plan safe to follow; an SQP run that stopped on
         # a too-small step or the iteration limit is still used when the certificate holds.
         usable = bool(stats.get("success", False)) or status in _USABLE
         if not usable or not np.all(np.isfinite(cp)):
+            ms, cpu = (time.perf_counter() - t0) * 1e3, (time.process_time() - c0) * 1e3
             return OCPResult(False, status, iters, ms, cost, None, None, cp, cpu)
-        self._duals[st.m] = (
-            np.asarray(sol["lam_x"], dtype=np.float64).ravel(),
-            np.asarray(sol["lam_g"], dtype=np.float64).ravel(),
-        )
-        traj = SplineTrajectory(basis, cp, start_time)
+        self._duals[(st.m, fast)] = (sol["lam_x"], sol["lam_g"])
+        traj = SplineTrajectory(st.basis, cp, start_time)
         cert = certify(traj, piece_sets, self.robot, state=state, tol=1e-6)
+        ms, cpu = (time.perf_counter() - t0) * 1e3, (time.process_time() - c0) * 1e3
         if not cert.ok:
             return OCPResult(
                 False, f"certificate: {cert.reason}", iters, ms, cost, None, cert, cp, cpu

@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import enum
 import math
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -328,6 +328,37 @@ class RecedingHorizonPlanner:
                 return pulled
         return wp
 
+    def _with_cold_plans(
+        self,
+        plans: list[tuple[InitialState, FloatArray, bool, list[int]]],
+        basis: Any,
+        supports: Sequence[range],
+        route: Sequence[Any],
+        p: FloatArray,
+        th: float,
+    ) -> Iterator[tuple[InitialState, FloatArray, bool, list[int]]]:
+        """The warm plans, then -- built only when those all failed, since the rollout costs
+        about as much CPU as a warm solve -- the cold ones: a fresh rollout, sets assigned from
+        it, no continuity; in an overlap of several sets (e.g. at a corner where thin sets meet)
+        also starting from each other set that holds the robot."""
+        yield from plans
+        fresh = rollout_guess(basis, self.robot, (float(p[0]), float(p[1]), th), route)
+        starts = [
+            self.progress,
+            *[
+                k
+                for k in range(len(self.sets) - 1, -1, -1)
+                if k != self.progress and self.sets[k].contains(p, 0.001)
+            ][:2],
+        ]
+        for first in starts:
+            yield (
+                InitialState(float(p[0]), float(p[1]), th),
+                fresh,
+                False,
+                assign_sets(fresh, supports, self.sets, first),
+            )
+
     def _report(
         self, state: PlannerState, msg: str, res: OCPResult | None, sets: Sequence[int] = ()
     ) -> StepReport:
@@ -387,7 +418,6 @@ class RecedingHorizonPlanner:
                 cont = InitialState(x, y, th, speed=v, accel=acc)
         route = [p, *self.waypoints[self.waypoint_index :]]
         supports = [basis.support(j) for j in range(basis.pieces)]
-        fresh = rollout_guess(basis, self.robot, (x, y, th), route)
         plans: list[tuple[InitialState, FloatArray, bool, list[int]]] = []
         if traj is not None and traj.end_time > t:
             guess = shifted_guess(traj, basis, t)
@@ -402,30 +432,10 @@ class RecedingHorizonPlanner:
                 # which the last plan shows to be reachable (recursive feasibility).
                 keep = assign[:n_old] + [assign[n_old - 1]] * (len(assign) - n_old)
                 plans.append((start, guess, cont is not None, keep))
-        # Cold: a fresh rollout, sets assigned from it, no continuity; in an overlap of several
-        # sets (e.g. at a corner where thin sets meet) also starting from each other set that
-        # holds the robot.
-        starts = [
-            self.progress,
-            *[
-                k
-                for k in range(len(self.sets) - 1, -1, -1)
-                if k != self.progress and self.sets[k].contains(p, 0.001)
-            ][:2],
-        ]
-        for first in starts:
-            plans.append(
-                (
-                    InitialState(x, y, th),
-                    fresh,
-                    False,
-                    assign_sets(fresh, supports, self.sets, first),
-                )
-            )
         wp = self.waypoints[self.waypoint_index]
         res: OCPResult | None = None
         total_ms = total_cpu = 0.0
-        for state, g, warm, assign in plans:
+        for state, g, warm, assign in self._with_cold_plans(plans, basis, supports, route, p, th):
             target = self._target(wp, assign[-1])
             piece_sets = [self.sets[k] for k in assign]
             res = self.ocp.solve(state, target, piece_sets, g, start_time=t, warm=warm, phase=phase)

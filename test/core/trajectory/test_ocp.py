@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from hierplan.trajectory import (
+    SOLVERS,
     FeasibleSetOCP,
     InitialState,
     OCPConfig,
@@ -24,9 +25,10 @@ from test.core.trajectory.worlds import L_SETS, box
 ROBOT = Robot()
 
 
-@pytest.fixture(scope="module")
-def ocp() -> FeasibleSetOCP:
-    return FeasibleSetOCP(ROBOT, OCPConfig())
+@pytest.fixture(scope="module", params=SOLVERS)
+def ocp(request: pytest.FixtureRequest) -> FeasibleSetOCP:
+    """The OCP with each solver back end: every guarantee must hold for both."""
+    return FeasibleSetOCP(ROBOT, OCPConfig(solver=request.param))
 
 
 def _solve(ocp: FeasibleSetOCP, theta: float, sets: list | None = None, target=(1.75, 1.5)):  # type: ignore[no-untyped-def]
@@ -112,3 +114,31 @@ def test_bad_inputs_raise(ocp: FeasibleSetOCP) -> None:
         ocp.solve(InitialState(0.3, 0.3, 0), (1, float("inf")), [L_SETS[0]] * 8, guess)
     with pytest.raises(PlanInputError, match="solver"):
         FeasibleSetOCP(ROBOT, OCPConfig(solver="snopt"))
+
+
+def test_sqp_and_ipopt_find_the_same_plan() -> None:
+    # The SQP runs on a preconditioned copy of the problem; it must be the same problem.
+    sqp = FeasibleSetOCP(ROBOT, OCPConfig(solver="sqpmethod", fast_cold=True))
+    ipopt = FeasibleSetOCP(ROBOT, OCPConfig(solver="ipopt"))
+    for theta in (0.0, 2.0):
+        a, b = _solve(sqp, theta), _solve(ipopt, theta)
+        assert a.ok, a.status
+        assert b.ok, b.status
+        assert "IPOPT" not in a.status  # solved by the SQP itself, not by the fallback
+        assert a.trajectory is not None
+        assert b.trajectory is not None
+        end_a = a.trajectory.local(a.trajectory.basis.horizon)
+        end_b = b.trajectory.local(b.trajectory.basis.horizon)
+        np.testing.assert_allclose(end_a, end_b, atol=0.02)
+        assert a.cost == pytest.approx(b.cost, rel=0.02, abs=1e-4)
+
+
+def test_a_failed_sqp_solve_falls_back_to_ipopt() -> None:
+    # One SQP iteration from a rough rollout cannot satisfy the wheel limits on the dense grid
+    # at a sharp turn from rest: the certificate rejects it and IPOPT takes over.
+    ocp = FeasibleSetOCP(ROBOT, OCPConfig(solver="sqpmethod", sqp_max_iter=1))
+    res = _solve(ocp, math.pi)
+    assert "IPOPT, after the SQP" in res.status, res.status
+    assert res.ok, res.status
+    assert res.trajectory is not None
+    _dense_check(res.trajectory, [L_SETS[0]] * ocp.basis.pieces)
