@@ -9,12 +9,22 @@ Run: ``.venv/bin/python -m bench.bench_grid [--quick]``. Prints Markdown tables 
    wrapping its adjacency map (``astar_path`` reads ``G._adj[u]`` once per expanded node) in a
    separate run, so its timed run is unmodified. The two backends must report the same
    expansions (checked).
-2. Traverses of unknown terrain with a sensor horizon of 10 cells, for each backend: total
-   expansions and planning time of D* Lite and LPA* against A* from scratch at every replan.
-   Each traverse is timed ``repeats`` times (the same for every algorithm of a backend, the
-   algorithms interleaved) and the fastest run counts, which filters out most of the load of
-   the shared machine; expansions are deterministic and must agree between the backends
-   (checked).
+2. Traverses of unknown terrain with a sensor horizon of 10 cells, for each backend and each
+   replanning policy: total expansions and planning time (CPU and wall) of D* Lite and LPA*
+   against A* from scratch at every search. The policy decides *when* a search runs and is the
+   same for all three algorithms (``hierplan.grid.explore``): ``invalidated`` (the headline,
+   the usual repeated-A* baseline: search again only when a newly sensed obstacle breaks a
+   remaining move of the plan; otherwise the plan is provably still optimal, so A* is not made
+   to search for nothing) and ``changed`` (search after every change of the learned map, the
+   D* Lite paper's loop; it makes repeated A* do searches whose answer it already has).
+   Expansions count the same thing for all three: vertices taken off the open list and
+   processed (A*: closed; LPA*/D* Lite: made consistent or raised), re-queues of stale keys
+   and A*'s goal pop not counted, the first search included. "first" is the first search
+   alone (A* forward from the robot, D* Lite backward from the goal, on what the robot sees at
+   the start). Each traverse is timed ``repeats`` times (the same for every algorithm of a
+   backend, the algorithms interleaved) and the fastest run counts (wall and CPU separately),
+   which filters out most of the load of the shared machine; expansions are deterministic and
+   must agree between the backends (checked).
 """
 
 from __future__ import annotations
@@ -31,6 +41,8 @@ import networkx as nx
 import numpy as np
 
 from hierplan.grid import (
+    REPLAN_POLICIES,
+    Explorer,
     GridGraph,
     OccupancyGrid,
     astar,
@@ -151,61 +163,83 @@ def bench_astar(maps: list[str], rows_per_map: int) -> list[dict[str, Any]]:
     return out
 
 
+def first_search(grid: OccupancyGrid, start: tuple[int, int], goal: tuple[int, int],
+                 alg: str) -> int:  # fmt: skip
+    """Expansions of the first search of a traverse (what the robot sees at the start)."""
+    ex = Explorer(grid.width, grid.height, goal, start, algorithm=alg, backend="native")
+    ex.sense(grid.blocked, start, 10)
+    ex.plan()
+    return ex.expansions
+
+
 def bench_explore(
     cases: list[tuple[str, int, int | None]], horizon: int, repeats: dict[str, int]
 ) -> list[dict[str, Any]]:
-    """Traverses per map and backend: (map, number of start/goal pairs, step limit or None)."""
+    """Traverses per map, policy and backend: (map, start/goal pairs, step limit or None)."""
     out = []
     for name, pairs, limit in cases:
         grid = read_map(MOVINGAI / f"{name}.map")
         scen = read_scenarios(MOVINGAI / f"{name}.map.scen")
         picks = np.linspace(len(scen) // 2, len(scen) - 1, pairs).round().astype(int)
-        for be in BACKENDS:
-            rec: dict[str, Any] = {
-                "map": name,
-                "backend": be,
-                "rows": [int(i) for i in picks],
-                "max_steps": limit,
-                "repeats": repeats[be],
-            }
-            # Repetitions interleave the algorithms (A*, LPA*, D* Lite, A*, ...) so that a
-            # change of the machine's load hits all of them alike; the fastest run counts.
-            best = {(int(i), alg): math.inf for i in picks for alg in ALGS}
-            runs: dict[tuple[int, str], Any] = {}
-            for i in picks:
-                s = scen[i]
-                for _ in range(repeats[be]):
-                    for alg in ALGS:
-                        r = explore(grid, s.start, s.goal, sensor_horizon=horizon, algorithm=alg,
-                                    max_steps=limit, backend=be)  # fmt: skip
-                        best[int(i), alg] = min(best[int(i), alg], r.time_ms)
-                        runs[int(i), alg] = r
-            for alg in ALGS:
-                mine = [runs[int(i), alg] for i in picks]
-                exp = sum(r.expansions for r in mine)
-                ms = sum(best[int(i), alg] for i in picks)
-                replans = sum(r.replans for r in mine)
-                searches = replans + len(picks)
-                rec[alg] = {
-                    "expansions": exp,
-                    "time_ms": ms,
-                    "replans": replans,
-                    "searches": searches,
-                    "expansions_per_search": exp / searches,
-                    "ms_per_search": ms / searches,
-                    "steps": sum(len(r.path) - 1 for r in mine),
-                    "statuses": [r.status for r in mine],
+        firsts = {
+            alg: sum(first_search(grid, scen[i].start, scen[i].goal, alg) for i in picks)
+            for alg in ALGS
+        }
+        for policy in REPLAN_POLICIES:
+            for be in BACKENDS:
+                rec: dict[str, Any] = {
+                    "map": name,
+                    "replan": policy,
+                    "backend": be,
+                    "rows": [int(i) for i in picks],
+                    "max_steps": limit,
+                    "repeats": repeats[be],
                 }
-            for alg in ("lpastar", "dstar-lite"):
-                rec[alg]["expansions_vs_astar"] = (
-                    rec[alg]["expansions"] / rec["astar"]["expansions"]
-                )
-                rec[alg]["time_vs_astar"] = rec[alg]["time_ms"] / rec["astar"]["time_ms"]
-            out.append(rec)
-        a, b = out[-2], out[-1]
-        for alg in ALGS:
-            if a[alg]["expansions"] != b[alg]["expansions"]:
-                raise RuntimeError(f"{name} {alg}: the backends' expansions differ")
+                # Repetitions interleave the algorithms (A*, LPA*, D* Lite, A*, ...) so that a
+                # change of the machine's load hits all of them alike; the fastest run counts.
+                best = {(int(i), alg): math.inf for i in picks for alg in ALGS}
+                best_cpu = dict(best)
+                runs: dict[tuple[int, str], Any] = {}
+                for i in picks:
+                    s = scen[i]
+                    for _ in range(repeats[be]):
+                        for alg in ALGS:
+                            r = explore(grid, s.start, s.goal, sensor_horizon=horizon,
+                                        algorithm=alg, max_steps=limit, backend=be,
+                                        replan=policy)  # fmt: skip
+                            best[int(i), alg] = min(best[int(i), alg], r.time_ms)
+                            best_cpu[int(i), alg] = min(best_cpu[int(i), alg], r.cpu_ms)
+                            runs[int(i), alg] = r
+                for alg in ALGS:
+                    mine = [runs[int(i), alg] for i in picks]
+                    exp = sum(r.expansions for r in mine)
+                    ms = sum(best[int(i), alg] for i in picks)
+                    cpu = sum(best_cpu[int(i), alg] for i in picks)
+                    replans = sum(r.replans for r in mine)
+                    searches = replans + len(picks)
+                    rec[alg] = {
+                        "expansions": exp,
+                        "first_search_expansions": firsts[alg],
+                        "time_ms": ms,
+                        "cpu_ms": cpu,
+                        "replans": replans,
+                        "searches": searches,
+                        "expansions_per_search": exp / searches,
+                        "ms_per_search": ms / searches,
+                        "steps": sum(len(r.path) - 1 for r in mine),
+                        "statuses": [r.status for r in mine],
+                    }
+                for alg in ("lpastar", "dstar-lite"):
+                    a = rec["astar"]
+                    rec[alg]["expansions_vs_astar"] = rec[alg]["expansions"] / a["expansions"]
+                    rec[alg]["time_vs_astar"] = rec[alg]["time_ms"] / a["time_ms"]
+                    rec[alg]["cpu_vs_astar"] = rec[alg]["cpu_ms"] / a["cpu_ms"]
+                    rec[alg]["first_vs_astar_total"] = firsts[alg] / a["expansions"]
+                out.append(rec)
+            a, b = out[-2], out[-1]
+            for alg in ALGS:
+                if a[alg]["expansions"] != b[alg]["expansions"]:
+                    raise RuntimeError(f"{name} {policy} {alg}: the backends' expansions differ")
     return out
 
 
@@ -236,39 +270,48 @@ def main(argv: list[str]) -> None:
             f"{nat['time_speedup_vs_nx']:.1f}x | {r['native_vs_python_time']:.1f}x |"
         )
     print("\n(speed-ups are ratios of total time over the same rows)")
-    pairs = 1 if args.quick else 3
+    small, large = (1, 1) if args.quick else (10, 3)
     cases: list[tuple[str, int, int | None]] = [
-        ("arena", pairs, None),
-        ("den312d", pairs, None),
-        ("16room_000", 1, 300 if not args.quick else 150),
-        ("random512-10-0", 1, 300),
-        ("maze512-1-0", 1, 300),
+        ("arena", small, None),
+        ("den312d", small, None),
+        ("16room_000", large, 300 if not args.quick else 150),
+        ("random512-10-0", large, 300),
+        ("maze512-1-0", large, 300),
     ]
     repeats = {"native": 1 if args.quick else 5, "python": 1}
     explore_res = bench_explore(cases, horizon=10, repeats=repeats)
-    print("\n### Unknown terrain, horizon 10: totals per map (A* = from scratch at each replan)\n")
-    print("| map | backend | pairs | steps | searches | A* exp | A* exp/search | A* ms "
-          "| LPA* exp | LPA* ms | D* Lite exp | D* Lite exp/search | D* Lite ms "
-          "| D* Lite / A* exp | D* Lite / A* time |")  # fmt: skip
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
-    for r in explore_res:
-        a, lp, d = r["astar"], r["lpastar"], r["dstar-lite"]
-        print(
-            f"| {r['map']} | {r['backend']} | {len(r['rows'])} | {d['steps']} | "
-            f"{d['searches']} | {a['expansions']} | {a['expansions_per_search']:.0f} | "
-            f"{a['time_ms']:.1f} | {lp['expansions']} | {lp['time_ms']:.1f} | "
-            f"{d['expansions']} | {d['expansions_per_search']:.0f} | {d['time_ms']:.1f} | "
-            f"{d['expansions_vs_astar']:.1%} | {d['time_vs_astar']:.1%} |"
-        )
-    for be in BACKENDS:
-        mine = [r for r in explore_res if r["backend"] == be]
-        tot = {alg: sum(r[alg]["expansions"] for r in mine) for alg in ("astar", "dstar-lite")}
-        tms = {alg: sum(r[alg]["time_ms"] for r in mine) for alg in ("astar", "dstar-lite")}
-        print(
-            f"\nAll maps, {be}: D* Lite {tot['dstar-lite'] / tot['astar']:.1%} of A*'s "
-            f"expansions, {tms['dstar-lite'] / tms['astar']:.1%} of its time "
-            f"(timing: best of {repeats[be]} per traverse)."
-        )
+    for policy in REPLAN_POLICIES:
+        print(f"\n### Unknown terrain, horizon 10, replan={policy}: totals per map "
+              "(A* = from scratch at each search)\n")  # fmt: skip
+        print("| map | backend | pairs | steps A* / D* Lite | searches A* / D* Lite | A* exp "
+              "| A* first | A* CPU ms | A* wall ms | LPA* exp | LPA* CPU ms | D* Lite exp "
+              "| D* Lite first | D* Lite CPU ms | D* Lite wall ms | D* Lite / A* exp "
+              "| D* Lite / A* CPU | D* Lite / A* wall |")  # fmt: skip
+        print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+        for r in explore_res:
+            if r["replan"] != policy:
+                continue
+            a, lp, d = r["astar"], r["lpastar"], r["dstar-lite"]
+            print(
+                f"| {r['map']} | {r['backend']} | {len(r['rows'])} | {a['steps']} / "
+                f"{d['steps']} | {a['searches']} / {d['searches']} | {a['expansions']} | "
+                f"{a['first_search_expansions']} | {a['cpu_ms']:.1f} | {a['time_ms']:.1f} | "
+                f"{lp['expansions']} | {lp['cpu_ms']:.1f} | {d['expansions']} | "
+                f"{d['first_search_expansions']} | {d['cpu_ms']:.1f} | {d['time_ms']:.1f} | "
+                f"{d['expansions_vs_astar']:.1%} | {d['cpu_vs_astar']:.1%} | "
+                f"{d['time_vs_astar']:.1%} |"
+            )
+        for be in BACKENDS:
+            mine = [r for r in explore_res if r["backend"] == be and r["replan"] == policy]
+            tot = {alg: sum(r[alg]["expansions"] for r in mine) for alg in ("astar", "dstar-lite")}
+            tcpu = {alg: sum(r[alg]["cpu_ms"] for r in mine) for alg in ("astar", "dstar-lite")}
+            tms = {alg: sum(r[alg]["time_ms"] for r in mine) for alg in ("astar", "dstar-lite")}
+            print(
+                f"\nAll maps, {policy}, {be}: D* Lite {tot['dstar-lite'] / tot['astar']:.1%} of "
+                f"A*'s expansions, {tcpu['dstar-lite'] / tcpu['astar']:.1%} of its CPU time, "
+                f"{tms['dstar-lite'] / tms['astar']:.1%} of its wall time "
+                f"(timing: best of {repeats[be]} per traverse)."
+            )
     try:
         load = " ".join(Path("/proc/loadavg").read_text().split()[:3])
     except OSError:
