@@ -1,13 +1,17 @@
 """Benchmark of the overhead-camera localiser (issue 7, paper Sec. IV.B).
 
-- Speed: frames per second of the localiser core (robot + obstacles, and robot only) on
-  320 x 240 rendered frames (target >= 1000/s).
+- Speed: frames per second of the localiser core on 320 x 240 rendered frames (target
+  >= 1000/s for the full job: robot + obstacles on every frame), wall clock and this process's
+  CPU time, median of seven runs; single frames (each searched whole, obstacles measured from
+  scratch) and a stream (tracking, as the node runs: obstacle outlines reused while the dark
+  mask is unchanged, and also with reuse off).
 - Accuracy over rendered noisy frames at random obstacle-free poses: position error p95
   (target <= 1 cm), heading error p95 (<= 3 deg), obstacle intersection-over-union (>= 0.9),
   for the paper-sized markers under two conditions and for a sweep of marker sizes.
 
 ``python -m bench.bench_vision [--frames N] [--seconds S]``; prints a Markdown table and
-writes ``out/bench/vision.json``. The machine may be shared: speeds are wall-clock numbers.
+writes ``out/bench/vision.json``. The machine may be shared: the CPU-time numbers are the
+steadier ones; the wall-clock numbers include waiting for a core.
 """
 
 from __future__ import annotations
@@ -27,6 +31,7 @@ from shapely.geometry import Polygon
 from hierplan.vision import (
     Localiser,
     MarkerSpec,
+    ObstacleDetector,
     Renderer,
     RenderOptions,
     default_calibration,
@@ -59,27 +64,42 @@ def _free_poses(
 
 def _speed(
     loc: Localiser, frames: list[Any], seconds: float, obstacles_every: int
-) -> tuple[float, float]:
-    """Frames per second, best of five equal runs: (wall clock, process CPU time). Obstacles
-    are detected on every ``obstacles_every``-th frame (0: never)."""
-    best_wall = best_cpu = 0.0
-    for _ in range(5):
+) -> dict[str, float]:
+    """Frames per second over seven equal runs (median): wall clock and process CPU time, and
+    the median CPU time per frame (ms). Obstacles are detected on every
+    ``obstacles_every``-th frame (0: never)."""
+    walls, cpus = [], []
+    for _ in range(7):
         n, t0, c0 = 0, time.perf_counter(), time.process_time()
-        while time.perf_counter() - t0 < seconds / 5:
+        while time.perf_counter() - t0 < seconds / 7:
             for f in frames:
                 n += 1
                 loc.process(f, with_obstacles=obstacles_every > 0 and n % obstacles_every == 0)
-        best_wall = max(best_wall, n / (time.perf_counter() - t0))
-        best_cpu = max(best_cpu, n / max(time.process_time() - c0, 1e-9))
-    return best_wall, best_cpu
+        walls.append(n / (time.perf_counter() - t0))
+        cpus.append(n / max(time.process_time() - c0, 1e-9))
+    cpu = float(np.median(cpus))
+    return {
+        "fps_wall": float(np.median(walls)),
+        "fps_cpu": cpu,
+        "cpu_ms_per_frame": 1000.0 / cpu,
+        "fps_wall_best": float(np.max(walls)),
+        "obstacles_measured": loc.obstacles.measured,
+        "obstacles_reused": loc.obstacles.reused,
+    }
 
 
 def _accuracy(
-    world: World, opts: RenderOptions, tilt: float, markers: MarkerSpec, n: int, iou_every: int
+    world: World,
+    opts: RenderOptions,
+    tilt: float,
+    markers: MarkerSpec,
+    n: int,
+    iou_every: int,
+    track: bool = False,
 ) -> dict[str, Any]:
     cal = default_calibration(world.field_size, tilt=tilt)
     render = Renderer(world, cal, opts, markers)
-    loc = Localiser(cal, markers)
+    loc = Localiser(cal, markers, track=track)
     rng = np.random.default_rng(2026)
     truth = [Polygon(p.vertices) for p in world.obstacles]
     pos, head, ious = [], [], []
@@ -111,6 +131,8 @@ def _accuracy(
         "iou_mean": float(np.mean(ious)),
         "iou_min": float(np.min(ious)),
         "iou_frames": len(ious) // len(truth),
+        "obstacles_measured": loc.obstacles.measured,
+        "obstacles_reused": loc.obstacles.reused,
     }
 
 
@@ -129,19 +151,28 @@ def main(argv: list[str]) -> None:
     frames = [render.render(p, rng) for p in _free_poses(world, 50, seed=3)]
     # A stream: the robot drives 1 cm and turns 1 degree per frame.
     stream = [render.render((0.4 + 0.01 * k, 1.0, 0.0175 * k), rng) for k in range(50)]
+    no_reuse = ObstacleDetector(cal)
     speeds = {
-        "single frames, robot + obstacles": _speed(Localiser(cal), frames, args.seconds, 1),
+        "single frames, robot + obstacles (from scratch)": _speed(
+            Localiser(cal), frames, args.seconds, 1
+        ),
         "single frames, robot only": _speed(Localiser(cal), frames, args.seconds, 0),
-        "stream (tracking), robot only": _speed(
-            Localiser(cal, track=True), stream, args.seconds, 0
+        "stream, robot + obstacles every frame (node default; outlines reused)": _speed(
+            Localiser(cal, track=True), stream, args.seconds, 1
         ),
-        "stream (tracking), node default: obstacles every 3rd frame": _speed(
-            Localiser(cal, track=True), stream, args.seconds, 3
+        "stream, robot + obstacles every frame, reuse off (from scratch)": _speed(
+            Localiser(cal, track=True, obstacles=no_reuse), stream, args.seconds, 1
         ),
+        "stream, robot only": _speed(Localiser(cal, track=True), stream, args.seconds, 0),
     }
 
     acc = {
         name: _accuracy(world, opts, tilt, paper, args.frames, 5)
+        for name, (opts, tilt) in CONDITIONS.items()
+    }
+    # As the node runs: tracking, obstacles on every frame (reused while the mask is unchanged).
+    acc_stream = {
+        name: _accuracy(world, opts, tilt, paper, args.frames, 1, track=True)
         for name, (opts, tilt) in CONDITIONS.items()
     }
     hard_opts, hard_tilt = CONDITIONS["hard (noise 6, blur 1.0, light +-30 %, tilt 0.25)"]
@@ -161,10 +192,18 @@ def main(argv: list[str]) -> None:
         f"Localiser core on 320 x 240 frames ({os.cpu_count()} CPUs, shared; reference "
         f"workload sum(range(1e7)) took {ref:.2f} s CPU):\n"
     )
-    print("| measure | frames/s (wall clock) | frames/s (CPU time) | target |")
-    print("|---|---|---|---|")
-    for name, (wall, cpu) in speeds.items():
-        print(f"| {name} | {wall:.0f} | {cpu:.0f} | >= 1000 |")
+    print("| measure | frames/s (wall clock) | frames/s (CPU time) | CPU ms/frame | target |")
+    print("|---|---|---|---|---|")
+    for name, sp in speeds.items():
+        print(
+            f"| {name} | {sp['fps_wall']:.0f} | {sp['fps_cpu']:.0f} | "
+            f"{sp['cpu_ms_per_frame']:.3f} | >= 1000 |"
+        )
+    node = speeds["stream, robot + obstacles every frame (node default; outlines reused)"]
+    print(
+        f"\nobstacle outlines in the node-default stream: measured {node['obstacles_measured']}, "
+        f"reused {node['obstacles_reused']} times"
+    )
     print("\nAccuracy on rendered frames at random obstacle-free poses (paper markers):\n")
     print("| measure | value | target |")
     print("|---|---|---|")
@@ -179,6 +218,23 @@ def main(argv: list[str]) -> None:
         )
         print(
             f"| {name}: obstacle IoU mean / min ({r['iou_frames']} frames) | "
+            f"{r['iou_mean']:.3f} / {r['iou_min']:.3f} | >= 0.9 |"
+        )
+        print(
+            f"| {name}: robot not found / wrong, of {r['frames']} | {r['not_found']} / "
+            f"{r['wrong_over_3cm_or_10deg']} | 0 / 0 |"
+        )
+    print("\nStream mode (tracking; obstacles on every frame, outlines reused):\n")
+    print("| measure | value | target |")
+    print("|---|---|---|")
+    for name, r in acc_stream.items():
+        print(
+            f"| {name}: position / heading p95 | {r['position_p95_cm']:.2f} cm / "
+            f"{r['heading_p95_deg']:.2f} deg | <= 1 cm / <= 3 deg |"
+        )
+        print(
+            f"| {name}: obstacle IoU mean / min ({r['iou_frames']} frames; outlines measured "
+            f"{r['obstacles_measured']}, reused {r['obstacles_reused']}) | "
             f"{r['iou_mean']:.3f} / {r['iou_min']:.3f} | >= 0.9 |"
         )
         print(
@@ -202,8 +258,9 @@ def main(argv: list[str]) -> None:
                     "python": platform.python_version(),
                     "reference_sum_range_1e7_cpu_s": ref,
                 },
-                "fps_wall_cpu": {k: list(v) for k, v in speeds.items()},
+                "speed": speeds,
                 "accuracy": acc,
+                "accuracy_stream": acc_stream,
                 "marker_sweep": sweep,
             },
             indent=2,

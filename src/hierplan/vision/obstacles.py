@@ -154,6 +154,7 @@ class ObstacleDetector:
         ppm = calibration.pixels_per_metre(centre)
         self.min_area_px = float(min_area) * ppm * ppm
         self._small = (max(w // self.floor_cell, 1), max(h // self.floor_cell, 1))
+        self._half = (max(w // 2, 1), max(h // 2, 1))
         self._kernel = np.ones((7, 7), np.uint8)
         self._hinv = [[float(c) for c in row] for row in calibration.H_inv]
         self._roi: ImageU8 | None = None
@@ -177,7 +178,10 @@ class ObstacleDetector:
         b, g, r = channels if channels is not None else cv2.split(image)
         v = cv2.max(b, g, dst=self._v)
         v = cv2.max(v, r, dst=self._v)
-        small = cv2.resize(v, self._small, interpolation=cv2.INTER_AREA)
+        # Area averaging by halves first: the same cell means (up to rounding), but OpenCV's
+        # 2x area path is several times faster than a direct 8x one.
+        half = cv2.resize(v, self._half, interpolation=cv2.INTER_AREA)
+        small = cv2.resize(half, self._small, interpolation=cv2.INTER_AREA)
         floor = cv2.dilate(small, self._kernel)
         w, h = self.calibration.image_size
         thr = cv2.resize(
@@ -209,7 +213,8 @@ class ObstacleDetector:
                 continue
             hull = cv2.convexHull(c)
             if self.simplify_px > 0:
-                hull = cv2.convexHull(cv2.approxPolyDP(hull, self.simplify_px, True))
+                # Douglas-Peucker keeps a subset of the hull's vertices in order: still convex.
+                hull = cv2.approxPolyDP(hull, self.simplify_px, True)
             if len(hull) >= 3:
                 out.append(np.asarray(hull, dtype=np.int32).reshape(-1, 2))
         return out
