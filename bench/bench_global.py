@@ -3,9 +3,11 @@
 Run: ``.venv/bin/python -m bench.bench_global [--quick]``. Prints Markdown tables and writes
 ``out/bench/global.json``.
 
-1. Time per stage (C-space, triangulation, search, feasible sets, total; median over worlds and
-   repeats) for the paper's six-obstacle map and random worlds of 25, 100, 400 and 1000 convex
-   obstacles, the field growing with the count so the obstacle density stays the paper's.
+1. Time per stage (C-space, triangulation, search, feasible sets, total), CPU time of the
+   planning thread and wall clock, median over worlds and repeats, for the paper's six-obstacle
+   map and random worlds of 25, 100, 400 and 1000 convex obstacles (the field growing with the
+   count so the obstacle density stays the paper's): a cold plan (nothing cached) and a replan
+   on the same map with a new start and goal (the C-space and mesh come from the cache).
 2. Path length divided by the visibility-graph optimum (computed on the same C-space, so it is
    the true shortest path the planner could have found) for ``centroid`` and ``funnel`` over
    random worlds of 4-12 obstacles on the paper's field: median, 95th percentile and maximum.
@@ -14,6 +16,7 @@ Run: ``.venv/bin/python -m bench.bench_global [--quick]``. Prints Markdown table
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import os
@@ -84,32 +87,57 @@ def random_world(
     )
 
 
+def _swapped(world: World) -> World:
+    """The same map with start and goal exchanged: a replan the mesh cache serves."""
+    return dataclasses.replace(
+        world,
+        start=(float(world.goal[0]), float(world.goal[1]), 0.0),
+        goal=(float(world.start[0]), float(world.start[1])),
+    )
+
+
 def time_stages(worlds: list[World], repeats: int) -> dict[str, Any]:
-    """Median time per stage (ms) over worlds x repeats, funnel method; plus sizes."""
-    samples: dict[str, list[float]] = {k: [] for k in (*STAGES, "cpu", "replan")}
+    """Per stage, median wall and CPU time (ms) over worlds x repeats (funnel method, default
+    inflated sets), for a cold plan (no cache: every stage runs) and for a replan on the same
+    map with a new start and goal (C-space and mesh from the cache); plus sizes."""
+    cold: dict[str, dict[str, list[float]]] = {
+        "wall": {k: [] for k in STAGES},
+        "cpu": {k: [] for k in STAGES},
+    }
+    replan: dict[str, dict[str, list[float]]] = {
+        "wall": {k: [] for k in STAGES},
+        "cpu": {k: [] for k in STAGES},
+    }
     tris: list[int] = []
     statuses: list[str] = []
+    sets: list[int] = []
     for world in worlds:
+        other = _swapped(world)
         plan_known(world, cache=False)  # warm up (imports, allocator)
+        plan_known(world)  # the map into the cache
         for _ in range(repeats):
-            c0 = time.process_time()
             plan = plan_known(world, cache=False)
-            # CPU time of this process: what the planner costs without the other engineers'
-            # processes competing for the two cores (wall time is what a caller waits).
-            samples["cpu"].append(1e3 * (time.process_time() - c0))
             for k in STAGES:
-                samples[k].append(plan.timing_ms[k])
-            # A replan on the same map (new start or goal): C-space and mesh come from the cache.
-            plan_known(world)
-            samples["replan"].append(plan_known(world).timing_ms["total"])
-        statuses.append(plan.status)
+                cold["wall"][k].append(plan.timing_ms[k])
+                cold["cpu"][k].append(plan.cpu_ms[k])
+            again = plan_known(other)
+            for k in STAGES:
+                replan["wall"][k].append(again.timing_ms[k])
+                replan["cpu"][k].append(again.cpu_ms[k])
+            statuses += [plan.status, again.status]
         tris.append(len(plan.triangulation) if plan.triangulation is not None else 0)
-    out: dict[str, Any] = {k: statistics.median(v) for k, v in samples.items()}
-    out["total_p95"] = float(np.percentile(samples["total"], 95))
-    # The fastest repeat: the best estimate of the uncontended cost on a shared machine.
-    out["total_min"] = float(min(samples["total"]))
-    out["cpu_min"] = float(min(samples["cpu"]))
+        sets.append(len(plan.feasible_sets))
+
+    def med(d: dict[str, dict[str, list[float]]]) -> dict[str, dict[str, float]]:
+        return {c: {k: statistics.median(v) for k, v in d[c].items()} for c in d}
+
+    out: dict[str, Any] = {"cold": med(cold), "replan": med(replan)}
+    out["cold"]["cpu_min_total"] = float(min(cold["cpu"]["total"]))
+    out["cold"]["cpu_p95_total"] = float(np.percentile(cold["cpu"]["total"], 95))
+    out["cold"]["wall_p95_total"] = float(np.percentile(cold["wall"]["total"], 95))
+    out["samples"] = len(cold["cpu"]["total"])
     out["triangles"] = int(statistics.median(tris))
+    out["sets"] = int(statistics.median(sets))
     out["statuses"] = sorted(set(statuses))
     out["obstacles"] = len(worlds[0].obstacles)
     out["field"] = list(worlds[0].field_size)
@@ -180,7 +208,7 @@ def main(argv: list[str]) -> None:
         else {6: 1, 25: 2, 100: 1, 400: 1, 1000: 1}
     )
     repeats = (
-        {6: 30, 25: 10, 100: 5, 400: 3, 1000: 3}
+        {6: 300, 25: 30, 100: 10, 400: 5, 1000: 5}
         if not args.quick
         else {6: 10, 25: 3, 100: 2, 400: 1, 1000: 1}
     )
@@ -192,22 +220,35 @@ def main(argv: list[str]) -> None:
         rows.append(res)
     ratio = path_ratios(20 if args.quick else 60, rng)
 
+    stage_names = ("cspace", "triangulation", "search", "feasible_sets")
     print(
-        "| obstacles | world | field (m) | triangles | C-space | triangulation | search | feasible sets | total (median) | total p95 |"
-        " total min | CPU (median) | CPU min | replan, same map |"
+        "Cold plan (no cache), CPU / wall ms, median; the machine was shared, so wall times"
+        " include waiting for a core:\n"
     )
-    print("|---:|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+    print(
+        "| obstacles | world | triangles | sets | C-space | triangulation | search |"
+        " feasible sets | **total CPU** | total wall | CPU p95 | CPU min |"
+    )
+    print("|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     for r in rows:
+        c, w = r["cold"]["cpu"], r["cold"]["wall"]
+        cells = " | ".join(f"{c[k]:.2f} / {w[k]:.2f}" for k in stage_names)
         print(
-            f"| {r['obstacles']} | {r['world']} | {r['field'][0]:.1f} x {r['field'][1]:.1f} | "
-            f"{r['triangles']} | {r['cspace']:.2f} | {r['triangulation']:.2f} | {r['search']:.2f} | "
-            f"{r['feasible_sets']:.2f} | **{r['total']:.2f}** | {r['total_p95']:.2f} | "
-            f"{r['total_min']:.2f} | {r['cpu']:.2f} | {r['cpu_min']:.2f} | {r['replan']:.2f} |"
+            f"| {r['obstacles']} | {r['world']} | {r['triangles']} | {r['sets']} | {cells} | "
+            f"**{c['total']:.2f}** | {w['total']:.2f} | {r['cold']['cpu_p95_total']:.2f} | "
+            f"{r['cold']['cpu_min_total']:.2f} |"
         )
+    print("\nReplan on the same map, start and goal exchanged (C-space and mesh cached):\n")
     print(
-        "\n(ms; stages and totals: wall clock, median over worlds x repeats; min: the fastest"
-        " repeat; CPU: this process's CPU time; replan: same map, start/goal changed, mesh cached)\n"
+        "| obstacles | C-space | triangulation | search | feasible sets | **total CPU** |"
+        " total wall |"
     )
+    print("|---:|---:|---:|---:|---:|---:|---:|")
+    for r in rows:
+        c, w = r["replan"]["cpu"], r["replan"]["wall"]
+        cells = " | ".join(f"{c[k]:.2f} / {w[k]:.2f}" for k in stage_names)
+        print(f"| {r['obstacles']} | {cells} | **{c['total']:.2f}** | {w['total']:.2f} |")
+    print()
     print(
         f"Path length / visibility-graph optimum over {ratio['worlds']} random worlds "
         f"({ratio['skipped']} skipped: unreachable or trivial):\n"

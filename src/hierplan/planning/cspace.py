@@ -13,6 +13,7 @@ angle, vectorised over all obstacles at once with numpy.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -22,6 +23,7 @@ import shapely
 from numpy.typing import ArrayLike, NDArray
 
 from hierplan.geometry import ConvexPolygon
+from hierplan.planning import native
 from hierplan.planning.errors import CSpaceError
 
 __all__ = [
@@ -107,6 +109,9 @@ def grow_obstacles(
     if radius == 0.0:
         return [p.vertices.copy() for p in obstacles]
     disc = circumscribed_polygon(radius, segments)
+    if native.available():
+        # The same edge merge in C (numpy's per-call overhead dominates for a few obstacles).
+        return _grow_native(obstacles, disc)[0]
     m = max(p.vertices.shape[0] for p in obstacles)
     count = len(obstacles)
     # Pad every obstacle to m vertices by repeating its last vertex (zero-length edges).
@@ -137,6 +142,16 @@ def grow_obstacles(
     return out
 
 
+def _grow_native(
+    obstacles: Sequence[ConvexPolygon], disc: FloatArray
+) -> tuple[list[FloatArray], FloatArray, NDArray[np.int32]]:
+    """:func:`grow_obstacles` in C: the per-obstacle arrays (views) and the concatenated
+    vertices and offsets they are views of."""
+    V, off = native.grow(*native.polygon_arrays([p.vertices for p in obstacles]), disc)
+    bounds = off.tolist()
+    return [V[bounds[i] : bounds[i + 1]] for i in range(len(obstacles))], V, off
+
+
 @dataclass(frozen=True)
 class CSpace:
     """The configuration space of a disc robot (all lengths m, frame ``map``).
@@ -151,6 +166,11 @@ class CSpace:
         shrunk_field: the field shrunk by ``radius`` (where the robot centre may be).
         free: ``shrunk_field`` minus ``obstacles_union``: a shapely Polygon or MultiPolygon
             (possibly empty).
+        shell: when ``free`` is one polygon whose holes are grown obstacles as they are
+            (the obstacles pairwise apart), its outer ring (unclosed, m); else None.
+        hole_mask: with ``shell``: which grown obstacles are the holes of ``free``. The
+            triangulation is then fed these arrays directly, without extracting them from
+            ``free``.
     """
 
     field_size: tuple[float, float]
@@ -161,6 +181,13 @@ class CSpace:
     obstacles_union: shapely.Geometry
     shrunk_field: shapely.Polygon
     free: shapely.Geometry
+    shell: FloatArray | None = None
+    hole_mask: NDArray[np.bool_] | None = None
+
+    @functools.cached_property
+    def grown_arrays(self) -> tuple[FloatArray, NDArray[np.int32]]:
+        """The grown obstacles as one (V, 2) vertex array and (n + 1,) int32 offsets."""
+        return native.polygon_arrays(list(self.grown))
 
     def clearance(self, point: ArrayLike) -> float:
         """Signed distance (m) from ``point`` to the boundary of the free region, > 0 inside."""
@@ -204,23 +231,77 @@ def build_cspace(
     if not (math.isfinite(w) and math.isfinite(h) and w > 0 and h > 0):
         raise CSpaceError(f"field size must be finite and positive, got {field_size}")
     segments = segments_for_tolerance(radius, tolerance)
-    grown = grow_obstacles(obstacles, radius, segments)
+    flat: tuple[FloatArray, NDArray[np.int32]] | None = None
+    if obstacles and radius > 0.0 and native.available():
+        grown, V, off = _grow_native(obstacles, circumscribed_polygon(radius, segments))
+        flat = (V, off)
+    else:
+        grown = grow_obstacles(obstacles, radius, segments)
     shrunk = shapely.box(radius, radius, w - radius, h - radius) if 2 * radius < min(w, h) else None
     if shrunk is None or shrunk.is_empty:
         empty = shapely.Polygon()
         return CSpace((w, h), radius, segments, 0.0, tuple(grown), empty, shapely.Polygon(), empty)
+    shell: FloatArray | None = None
+    hole_mask: NDArray[np.bool_] | None = None
     if grown:
-        sizes = [g.shape[0] for g in grown]
-        rings = shapely.linearrings(
-            np.vstack(grown), indices=np.repeat(np.arange(len(grown)), sizes)
-        )
-        union = _fast_union(np.asarray(shapely.polygons(rings)))
-        free = _subtract(shrunk, union)
+        V, off = flat if flat is not None else native.polygon_arrays(grown)
+        rings = shapely.linearrings(V, indices=np.repeat(np.arange(len(grown)), np.diff(off)))
+        polys = np.asarray(shapely.polygons(rings))
+        inner = _clear_of_each_other(V, off, radius, w, h)
+        if inner is not None:
+            # No overlaps: the union is the obstacles themselves, and only those reaching the
+            # field's edge need an overlay; the others become holes as they are.
+            union = shapely.multipolygons(polys)
+            base: shapely.Geometry = shrunk
+            if not np.all(inner):
+                base = shapely.difference(
+                    shrunk, shapely.union_all(polys[~inner], grid_size=GRID), grid_size=GRID
+                )
+            if isinstance(base, shapely.Polygon) and not base.interiors and not base.is_empty:
+                outer = shapely.get_exterior_ring(base)
+                free = shapely.polygons(outer, holes=rings[inner])
+                shell = shapely.get_coordinates(outer)[:-1]
+                hole_mask = inner
+            else:
+                free = _subtract(shrunk, union)
+        else:
+            union = _fast_union(polys)
+            free = _subtract(shrunk, union)
     else:
         union = shapely.Polygon()
         free = shrunk
+        shell = shapely.get_coordinates(shapely.get_exterior_ring(shrunk))[:-1]
+        hole_mask = np.zeros(0, dtype=bool)
     excess = radius * (1.0 / math.cos(math.pi / segments) * _SAFETY - 1.0) + _MARGIN
-    return CSpace((w, h), radius, segments, excess, tuple(grown), union, shrunk, free)
+    cs = CSpace(
+        (w, h), radius, segments, excess, tuple(grown), union, shrunk, free, shell, hole_mask
+    )
+    if flat is not None:
+        cs.__dict__["grown_arrays"] = flat  # prime the cached property with what we have
+    return cs
+
+
+#: Clearance (m) the fast path of :func:`build_cspace` demands between grown obstacles and from
+#: the field's edge; closer ones go through the snap-rounded overlays.
+_CLEAR = 1e-7
+
+
+def _clear_of_each_other(
+    V: FloatArray, off: NDArray[np.int32], radius: float, w: float, h: float
+) -> NDArray[np.bool_] | None:
+    """When the grown obstacles (concatenated ccw vertex arrays) are pairwise apart by a clear
+    gap, which of them lie strictly inside the shrunk field by a clear gap; else None."""
+    sizes = np.diff(off)
+    if not native.available() or np.any(sizes < 3):
+        return None
+    if native.touching_pairs(V, off, _CLEAR) != 0:
+        return None
+    starts = off[:-1]
+    lo_x, lo_y = np.minimum.reduceat(V[:, 0], starts), np.minimum.reduceat(V[:, 1], starts)
+    hi_x, hi_y = np.maximum.reduceat(V[:, 0], starts), np.maximum.reduceat(V[:, 1], starts)
+    lo, hix, hiy = radius + _CLEAR, w - radius - _CLEAR, h - radius - _CLEAR
+    inner: NDArray[np.bool_] = (lo_x > lo) & (lo_y > lo) & (hi_x < hix) & (hi_y < hiy)
+    return inner
 
 
 def _subtract(shrunk: shapely.Polygon, union: shapely.Geometry) -> shapely.Geometry:

@@ -678,6 +678,7 @@ def feasible_sets_inflated(
     split_gap: float = 0.03,
     min_width: float = 0.05,
     backend: str = "auto",
+    grown_flat: tuple[FloatArray, NDArray[np.int32]] | None = None,
 ) -> list[ConvexPolygon]:
     """One large convex feasible set per segment of the ``waypoints`` polyline (start to goal).
 
@@ -694,7 +695,9 @@ def feasible_sets_inflated(
     share the point between their segments; their overlap must have at least ``min_overlap``
     m^2 or the construction is refused.
 
-    ``backend``: ``"native"`` (the C kernel of :mod:`hierplan.planning.native`, the same
+    ``grown_flat``: ``grown`` already as one vertex array and int32 offsets (see
+    :attr:`CSpace.grown_arrays <hierplan.planning.cspace.CSpace.grown_arrays>`), for the native
+    kernel. ``backend``: ``"native"`` (the C kernel of :mod:`hierplan.planning.native`, the same
     construction decision for decision), ``"python"``, or ``"auto"`` (native when it loads).
 
     Raises:
@@ -711,13 +714,17 @@ def feasible_sets_inflated(
     if wp.shape[0] < 2:
         raise PlanningError("inflated feasible sets need a path of at least 2 distinct points")
     if backend == "native" or (backend == "auto" and native.available()):
-        V, off = native.grown_arrays(
-            [np.asarray(g, dtype=np.float64).reshape(-1, 2) for g in grown]
+        V, off = (
+            grown_flat
+            if grown_flat is not None
+            else native.polygon_arrays(
+                [np.asarray(g, dtype=np.float64).reshape(-1, 2) for g in grown]
+            )
         )
-        arrays = native.inflated_sets(
+        found = native.inflated_sets(
             wp, shrunk_field, V, off, min_overlap, tol, split_gap, min_width
         )
-        return _to_polygons(arrays)
+        return [ConvexPolygon(vertices=v, A=A, b=b) for v, A, b in found]
     x0, y0, x1, y1 = shrunk_field
     box = np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]], dtype=np.float64)
     # The grown obstacles come ccw and convex (repeated vertices are harmless below).

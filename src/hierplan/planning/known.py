@@ -28,7 +28,12 @@ from hierplan.planning.cspace import DEFAULT_TOLERANCE, CSpace, build_cspace
 from hierplan.planning.errors import PlanningError
 from hierplan.planning.feasible import feasible_sets_for_channel, feasible_sets_inflated
 from hierplan.planning.search import SearchResult, search_centroid, search_funnel
-from hierplan.planning.triangulation import Triangulation, triangulate
+from hierplan.planning.triangulation import (
+    Triangulation,
+    triangle_available,
+    triangulate,
+    triangulate_holes,
+)
 from hierplan.world import World
 
 __all__ = [
@@ -176,6 +181,9 @@ def _maybe_in_collision(world: World) -> bool:
         return True
     if not world.obstacles:
         return False
+    if native.available():
+        d = native.min_distance(pts, *native.polygon_arrays([o.vertices for o in world.obstacles]))
+        return bool(np.any(d < r + 1e-6))
     sizes = [o.vertices.shape[0] for o in world.obstacles]
     rings = shapely.linearrings(
         np.vstack([o.vertices for o in world.obstacles]),
@@ -185,6 +193,23 @@ def _maybe_in_collision(world: World) -> bool:
     # A margin of a micrometre: borderline cases go to the exact test.
     d = shapely.distance(polys[:, None], shapely.points(pts)[None, :])
     return bool(np.any(d < r + 1e-6))
+
+
+def _triangulate_cspace(cs: CSpace) -> Triangulation:
+    """:func:`triangulate_holes` on the C-space's shell and hole arrays (see :class:`CSpace`);
+    GEOS/Triangle on ``cs.free`` when the arrays are refused."""
+    assert cs.shell is not None
+    assert cs.hole_mask is not None
+    V, off = cs.grown_arrays
+    mask = cs.hole_mask
+    if not np.all(mask):
+        sizes = np.diff(off)
+        V = V[np.repeat(mask, sizes)]
+        off = np.concatenate([[0], np.cumsum(sizes[mask])]).astype(np.int32)
+    try:
+        return triangulate_holes(cs.shell, V, off)
+    except PlanningError:
+        return triangulate(cs.free, validate=False)
 
 
 def plan_known(
@@ -272,7 +297,12 @@ def plan_known(
         if not bool(shapely.intersects_xy(cs.free, *p)):
             return done(STATUS_INVALID_WORLD, _describe_blockers(cs, label, p, ids), cspace=cs)
     try:
-        tri = cached[1] if cached is not None else triangulate(cs.free, validate=False)
+        if cached is not None:
+            tri = cached[1]
+        elif cs.shell is not None and cs.hole_mask is not None and triangle_available():
+            tri = _triangulate_cspace(cs)
+        else:
+            tri = triangulate(cs.free, validate=False)
         # The views the search uses, part of this stage (and cached with the mesh): the native
         # kernels' arrays, or the plain lists the Python search loops over.
         _ = tri.native_arrays if native.available() else tri.as_lists
@@ -308,7 +338,10 @@ def plan_known(
         bounds = shapely.bounds(cs.shrunk_field)
         try:
             found = feasible_sets_inflated(
-                res.waypoints, (bounds[0], bounds[1], bounds[2], bounds[3]), cs.grown
+                res.waypoints,
+                (bounds[0], bounds[1], bounds[2], bounds[3]),
+                cs.grown,
+                grown_flat=cs.grown_arrays,
             )
         except PlanningError:
             found = None  # refused (e.g. a degenerate overlap): Algorithm A below

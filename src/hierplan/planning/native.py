@@ -16,6 +16,7 @@ import ctypes
 import threading
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -26,27 +27,58 @@ __all__ = [
     "ABI_VERSION",
     "LIBRARY_PATH",
     "available",
+    "grow",
     "grown_arrays",
     "inflated_sets",
     "load_library",
+    "locate",
+    "min_distance",
+    "polygon_arrays",
     "search_funnel",
+    "touching_pairs",
+    "triangle_arrays",
 ]
 
 #: The ABI version the library must report (bumped with every change of a C signature).
-ABI_VERSION = 1
+ABI_VERSION = 2
 #: Where the shared library is looked for.
 LIBRARY_PATH = Path(__file__).resolve().parent / "_native" / "libplanning.so"
 
 FloatArray = NDArray[np.float64]
 
-_f64p = ctypes.POINTER(ctypes.c_double)
-_i32p = ctypes.POINTER(ctypes.c_int32)
+_vp = ctypes.c_void_p
+_int = ctypes.c_int
+_dbl = ctypes.c_double
 
 _HP_OK, _HP_ENTERS, _HP_NO_LINE, _HP_DEGENERATE, _HP_OVERLAP = 0, 1, 2, 3, 4
 _HP_CAPACITY, _HP_NOMEM = -1, -2
 
+# Pointers go in as plain addresses (``ndarray.ctypes.data``): far cheaper per call than
+# ``data_as``, which matters for kernels that themselves run in microseconds.
+_SIGNATURES: dict[str, tuple[Any, list[Any]]] = {
+    "hp_abi_version": (_int, []),
+    # waypoints, n, box, V, off, n_obs, min_overlap, tol, split_gap, min_width, max_sets,
+    # max_verts, sizes, xy, A, b, n_sets, err_i, err_xy
+    "hp_inflated_sets": (
+        _int,
+        [_vp, _int, _vp, _vp, _vp, _int, _dbl, _dbl, _dbl, _dbl, _int, _int, *[_vp] * 7],
+    ),
+    # corners, nbr, T, sx, sy, gx, gy, ts, tg, certify, max_eval, weight, cap, channel,
+    # n_channel, path, n_path, length, expanded
+    "hp_search_funnel": (
+        _int,
+        [_vp, _vp, _int, _dbl, _dbl, _dbl, _dbl, _int, _int, _int, _int, _dbl, _int, *[_vp] * 6],
+    ),
+    "hp_grow": (_int, [_vp, _vp, _int, _vp, _int, _vp]),
+    "hp_touching_pairs": (_int, [_vp, _vp, _int, _dbl, _vp, _int]),
+    "hp_min_distance": (None, [_vp, _int, _vp, _vp, _int, _vp]),
+    "hp_locate": (_int, [_vp, _int, _dbl, _dbl, _vp]),
+    "hp_triangle_arrays": (_int, [_vp, _vp, _vp, _int, _dbl, *[_vp] * 6]),
+}
+
 _lock = threading.Lock()
 _loaded: dict[Path, ctypes.CDLL | str] = {}
+_ok: list[bool] = []
 
 
 def load_library(path: Path | None = None) -> ctypes.CDLL:
@@ -57,11 +89,13 @@ def load_library(path: Path | None = None) -> ctypes.CDLL:
             load, or reports another ABI version (the message says how to build it).
     """
     p = LIBRARY_PATH if path is None else path
-    with _lock:
-        hit = _loaded.get(p)
-        if hit is None:
-            hit = _load(p)
-            _loaded[p] = hit
+    hit = _loaded.get(p)
+    if hit is None:
+        with _lock:
+            hit = _loaded.get(p)
+            if hit is None:
+                hit = _load(p)
+                _loaded[p] = hit
     if isinstance(hit, str):
         raise PlanningError(hit)
     return hit
@@ -78,69 +112,33 @@ def _load(p: Path) -> ctypes.CDLL | str:
         lib = ctypes.CDLL(str(p))
     except OSError as exc:
         return f"native planning kernels do not load ({exc}); {build}"
-    lib.hp_abi_version.restype = ctypes.c_int
-    lib.hp_abi_version.argtypes = []
+    try:
+        for name, (res, args) in _SIGNATURES.items():
+            fn = getattr(lib, name)
+            fn.restype = res
+            fn.argtypes = args
+    except AttributeError as exc:
+        return f"native planning kernels lack a function ({exc}); {build}"
     version = int(lib.hp_abi_version())
     if version != ABI_VERSION:
         return f"native planning kernels have ABI {version}, expected {ABI_VERSION}; {build}"
-    f = lib.hp_inflated_sets
-    f.restype = ctypes.c_int
-    f.argtypes = [
-        _f64p,  # waypoints
-        ctypes.c_int,
-        _f64p,  # box
-        _f64p,  # grown vertices
-        _i32p,  # offsets
-        ctypes.c_int,
-        ctypes.c_double,  # min_overlap
-        ctypes.c_double,  # tol
-        ctypes.c_double,  # split_gap
-        ctypes.c_double,  # min_width
-        ctypes.c_int,  # max_sets
-        ctypes.c_int,  # max_verts
-        _i32p,  # set sizes
-        _f64p,  # set vertices
-        _i32p,  # n_sets
-        _i32p,  # err_i
-        _f64p,  # err_xy
-    ]
-    g = lib.hp_search_funnel
-    g.restype = ctypes.c_int
-    g.argtypes = [
-        _f64p,  # corners (T, 3, 2)
-        _i32p,  # neighbours (T, 3)
-        ctypes.c_int,
-        ctypes.c_double,
-        ctypes.c_double,
-        ctypes.c_double,
-        ctypes.c_double,
-        ctypes.c_int,  # t_start
-        ctypes.c_int,  # t_goal
-        ctypes.c_int,  # certify
-        ctypes.c_int,  # max_goal_evaluations
-        ctypes.c_double,  # heuristic_weight
-        ctypes.c_int,  # cap
-        _i32p,  # channel
-        _i32p,  # n_channel
-        _f64p,  # path
-        _i32p,  # n_path
-        _f64p,  # length
-        ctypes.POINTER(ctypes.c_long),  # expanded
-    ]
     return lib
 
 
 def available() -> bool:
-    """Whether the native kernels load."""
-    try:
-        load_library()
-    except PlanningError:
-        return False
-    return True
+    """Whether the native kernels (at :data:`LIBRARY_PATH`) load; checked once per process."""
+    if not _ok:
+        try:
+            load_library()
+        except PlanningError:
+            _ok.append(False)
+        else:
+            _ok.append(True)
+    return _ok[0]
 
 
-def _ptr(a: NDArray[np.generic], kind: type[ctypes._Pointer]) -> ctypes._Pointer:  # type: ignore[type-arg]
-    return a.ctypes.data_as(kind)
+def _ptr(a: NDArray[Any]) -> int:
+    return int(a.ctypes.data)
 
 
 def inflated_sets(
@@ -152,14 +150,15 @@ def inflated_sets(
     tol: float,
     split_gap: float,
     min_width: float,
-) -> list[FloatArray]:
-    """The inflated sets' ccw vertex arrays (see :func:`feasible_sets_inflated`).
+) -> list[tuple[FloatArray, FloatArray, FloatArray]]:
+    """The inflated sets (see :func:`feasible_sets_inflated`) as (ccw vertices, A, b) with
+    ``A x <= b`` one unit outward normal per edge (vertex j to j + 1).
 
     Args:
         waypoints: (n, 2), n >= 2, consecutive points distinct.
         box: the shrunk field (xmin, ymin, xmax, ymax).
         vertices: (V, 2) every grown obstacle's vertices, concatenated.
-        offsets: (n_obs + 1,) where each obstacle starts in ``vertices`` (fewer than 3
+        offsets: (n_obs + 1,) int32: where each obstacle starts in ``vertices`` (fewer than 3
             vertices: no obstacle).
 
     Raises:
@@ -169,22 +168,25 @@ def inflated_sets(
     wp = np.ascontiguousarray(waypoints, dtype=np.float64)
     bx = np.array(box, dtype=np.float64)
     V = np.ascontiguousarray(vertices, dtype=np.float64).reshape(-1, 2)
+    if V.shape[0] == 0:
+        V = np.zeros((1, 2))
     off = np.ascontiguousarray(offsets, dtype=np.int32)
     n_obs = int(off.size - 1)
     max_sets = 16 * wp.shape[0] + 16
     max_verts = 16 * max_sets
-    n_sets = np.zeros(1, dtype=np.int32)
-    err_i = np.zeros(1, dtype=np.int32)
+    small = np.zeros(2, dtype=np.int32)  # n_sets, err_i
     err_xy = np.zeros(4, dtype=np.float64)
     for _ in range(2):
-        sizes = np.zeros(max_sets, dtype=np.int32)
-        out = np.zeros((max_verts, 2), dtype=np.float64)
+        sizes = np.empty(max_sets, dtype=np.int32)
+        xy = np.empty((max_verts, 2), dtype=np.float64)
+        A = np.empty((max_verts, 2), dtype=np.float64)
+        b = np.empty(max_verts, dtype=np.float64)
         rc = lib.hp_inflated_sets(
-            _ptr(wp, _f64p),
+            _ptr(wp),
             int(wp.shape[0]),
-            _ptr(bx, _f64p),
-            _ptr(V if V.size else np.zeros((1, 2)), _f64p),
-            _ptr(off, _i32p),
+            _ptr(bx),
+            _ptr(V),
+            _ptr(off),
             n_obs,
             float(min_overlap),
             float(tol),
@@ -192,36 +194,39 @@ def inflated_sets(
             float(min_width),
             max_sets,
             max_verts,
-            _ptr(sizes, _i32p),
-            _ptr(out, _f64p),
-            _ptr(n_sets, _i32p),
-            _ptr(err_i, _i32p),
-            _ptr(err_xy, _f64p),
+            _ptr(sizes),
+            _ptr(xy),
+            _ptr(A),
+            _ptr(b),
+            _ptr(small),
+            small.ctypes.data + 4,
+            _ptr(err_xy),
         )
         if rc != _HP_CAPACITY:
             break
-        max_sets, max_verts = int(err_i[0]) + 1, int(err_xy[0]) + 1
-    ax, ay, bx_, by = (float(v) for v in err_xy)
-    part = f"({ax:.3f}, {ay:.3f}) -> ({bx_:.3f}, {by:.3f})"
+        max_sets, max_verts = int(small[1]) + 1, int(err_xy[0]) + 1
+    if rc != _HP_OK:
+        _raise_sets_error(rc, int(small[1]), err_xy, min_overlap)
+    out: list[tuple[FloatArray, FloatArray, FloatArray]] = []
+    o = 0
+    for k in sizes[: int(small[0])].tolist():
+        out.append((xy[o : o + k], A[o : o + k], b[o : o + k]))
+        o += k
+    return out
+
+
+def _raise_sets_error(rc: int, i: int, err_xy: FloatArray, min_overlap: float) -> None:
+    ax, ay, bx, by = (float(v) for v in err_xy)
+    part = f"({ax:.3f}, {ay:.3f}) -> ({bx:.3f}, {by:.3f})"
     if rc == _HP_ENTERS:
-        raise PlanningError(f"the path segment {part} enters grown obstacle {int(err_i[0])}")
+        raise PlanningError(f"the path segment {part} enters grown obstacle {i}")
     if rc == _HP_NO_LINE:
-        raise PlanningError(
-            f"no separating line between a path segment and obstacle {int(err_i[0])}"
-        )
+        raise PlanningError(f"no separating line between a path segment and obstacle {i}")
     if rc == _HP_DEGENERATE:
         raise PlanningError(f"the inflated set of the path part {part} degenerated")
     if rc == _HP_OVERLAP:
-        i = int(err_i[0])
         raise PlanningError(f"inflated sets {i} and {i + 1} overlap by less than {min_overlap} m^2")
-    if rc != _HP_OK:
-        raise PlanningError(f"native inflated sets failed (code {rc})")
-    result: list[FloatArray] = []
-    o = 0
-    for k in sizes[: int(n_sets[0])].tolist():
-        result.append(out[o : o + k])
-        o += k
-    return result
+    raise PlanningError(f"native inflated sets failed (code {rc})")
 
 
 def search_funnel(
@@ -250,13 +255,11 @@ def search_funnel(
     cap = 3 * T + 8
     channel = np.empty(cap, dtype=np.int32)
     path = np.empty((cap, 2), dtype=np.float64)
-    n_channel = np.zeros(1, dtype=np.int32)
-    n_path = np.zeros(1, dtype=np.int32)
-    length = np.zeros(1, dtype=np.float64)
-    expanded = ctypes.c_long(0)
+    counts = np.zeros(2, dtype=np.int32)  # channel, path
+    out = np.zeros(2, dtype=np.float64)  # length; expanded (a C long) in the second slot
     rc = lib.hp_search_funnel(
-        _ptr(corners, _f64p),
-        _ptr(neighbors, _i32p),
+        _ptr(corners),
+        _ptr(neighbors),
         T,
         float(start[0]),
         float(start[1]),
@@ -268,25 +271,128 @@ def search_funnel(
         int(max_goal_evaluations),
         float(heuristic_weight),
         cap,
-        _ptr(channel, _i32p),
-        _ptr(n_channel, _i32p),
-        _ptr(path, _f64p),
-        _ptr(n_path, _i32p),
-        _ptr(length, _f64p),
-        ctypes.byref(expanded),
+        _ptr(channel),
+        _ptr(counts),
+        _ptr(path),
+        counts.ctypes.data + 4,
+        _ptr(out),
+        out.ctypes.data + 8,
     )
     if rc < 0:
         raise PlanningError(f"native funnel search failed (code {rc})")
     if rc == 0:
         return None
-    wp = path[: int(n_path[0])].copy()
-    return channel[: int(n_channel[0])].tolist(), wp, float(length[0]), int(expanded.value)
+    expanded = int(out[1:].view(np.int64)[0])
+    wp = path[: int(counts[1])].copy()
+    return channel[: int(counts[0])].tolist(), wp, float(out[0]), expanded
 
 
-def grown_arrays(grown: Sequence[FloatArray]) -> tuple[FloatArray, NDArray[np.int32]]:
-    """The grown obstacles as one (V, 2) vertex array and (n + 1,) offsets."""
-    sizes = [int(g.shape[0]) for g in grown]
+def grow(
+    vertices: FloatArray, offsets: NDArray[np.int32], disc: FloatArray
+) -> tuple[FloatArray, NDArray[np.int32]]:
+    """Minkowski sums of convex ccw polygons (concatenated ``vertices``, ``offsets``) with the
+    convex ccw polygon ``disc``: (concatenated vertices, offsets), each sum having its
+    polygon's vertex count plus ``len(disc)`` vertices (see
+    :func:`hierplan.planning.cspace.grow_obstacles`)."""
+    lib = load_library()
+    V = np.ascontiguousarray(vertices, dtype=np.float64)
+    off = np.ascontiguousarray(offsets, dtype=np.int32)
+    D = np.ascontiguousarray(disc, dtype=np.float64)
+    n = int(off.size - 1)
+    nd = int(D.shape[0])
+    out = np.empty((V.shape[0] + n * nd, 2), dtype=np.float64)
+    if n and lib.hp_grow(_ptr(V), _ptr(off), n, _ptr(D), nd, _ptr(out)) != _HP_OK:
+        raise PlanningError("native Minkowski sums ran out of memory")
+    return out, (off + np.arange(n + 1, dtype=np.int32) * nd).astype(np.int32)
+
+
+def touching_pairs(vertices: FloatArray, offsets: NDArray[np.int32], tol: float) -> int:
+    """How many pairs of the convex ccw polygons may meet (within ``tol`` m, conservatively:
+    a pair counts unless a clear gap above ``tol`` separates it)."""
+    lib = load_library()
+    V = np.ascontiguousarray(vertices, dtype=np.float64)
+    off = np.ascontiguousarray(offsets, dtype=np.int32)
+    n = int(off.size - 1)
+    if n < 2:
+        return 0
+    pairs = np.empty(2, dtype=np.int32)
+    count = int(lib.hp_touching_pairs(_ptr(V), _ptr(off), n, float(tol), _ptr(pairs), 0))
+    if count < 0:
+        raise PlanningError("native overlap test ran out of memory")
+    return count
+
+
+def min_distance(
+    points: FloatArray, vertices: FloatArray, offsets: NDArray[np.int32]
+) -> FloatArray:
+    """Per point (n, 2), the smallest distance (m) to the convex ccw polygons (0 inside)."""
+    lib = load_library()
+    P = np.ascontiguousarray(points, dtype=np.float64)
+    V = np.ascontiguousarray(vertices, dtype=np.float64)
+    if V.shape[0] == 0:
+        V = np.zeros((1, 2))
+    off = np.ascontiguousarray(offsets, dtype=np.int32)
+    out = np.empty(P.shape[0], dtype=np.float64)
+    lib.hp_min_distance(_ptr(P), int(P.shape[0]), _ptr(V), _ptr(off), int(off.size - 1), _ptr(out))
+    return out
+
+
+def locate(corners: FloatArray, x: float, y: float) -> tuple[int, float]:
+    """(triangle, margin m) of :meth:`Triangulation.locate` over ``corners`` (T, 3, 2)."""
+    lib = load_library()
+    m = np.zeros(1, dtype=np.float64)
+    t = int(lib.hp_locate(_ptr(corners), int(corners.shape[0]), float(x), float(y), _ptr(m)))
+    return t, float(m[0])
+
+
+def triangle_arrays(
+    points: FloatArray, triangles: NDArray[np.int32], neighbors: NDArray[np.int32], min_area: float
+) -> tuple[
+    NDArray[np.intp], NDArray[np.intp], NDArray[np.int32], FloatArray, FloatArray, FloatArray
+]:
+    """Triangle's output as a triangulation's arrays: (triangles, neighbours across edge k,
+    the same as int32, areas, centroids, (T, 3, 2) corners); None-free, but raises when a
+    triangle is clockwise or of area at most ``min_area`` (the caller takes the general path).
+
+    Raises:
+        PlanningError: such a triangle exists.
+    """
+    lib = load_library()
+    pts = np.ascontiguousarray(points, dtype=np.float64)
+    ti = np.ascontiguousarray(triangles, dtype=np.int32)
+    ni = np.ascontiguousarray(neighbors, dtype=np.int32)
+    T = int(ti.shape[0])
+    tris = np.empty((T, 3), dtype=np.int64)
+    nbr = np.empty((T, 3), dtype=np.int64)
+    nbr32 = np.empty((T, 3), dtype=np.int32)
+    areas = np.empty(T, dtype=np.float64)
+    cent = np.empty((T, 2), dtype=np.float64)
+    corners = np.empty((T, 3, 2), dtype=np.float64)
+    bad = lib.hp_triangle_arrays(
+        _ptr(pts),
+        _ptr(ti),
+        _ptr(ni),
+        T,
+        float(min_area),
+        _ptr(tris),
+        _ptr(nbr),
+        _ptr(nbr32),
+        _ptr(areas),
+        _ptr(cent),
+        _ptr(corners),
+    )
+    if bad:
+        raise PlanningError(f"{bad} triangles are clockwise or degenerate")
+    return tris, nbr, nbr32, areas, cent, corners
+
+
+def polygon_arrays(polys: Sequence[FloatArray]) -> tuple[FloatArray, NDArray[np.int32]]:
+    """Polygons as one (V, 2) vertex array and (n + 1,) int32 offsets."""
+    sizes = [int(g.shape[0]) for g in polys]
     off = np.zeros(len(sizes) + 1, dtype=np.int32)
     np.cumsum(sizes, out=off[1:])
-    V = np.vstack(grown) if grown else np.zeros((0, 2))
+    V = np.vstack(polys) if polys else np.zeros((0, 2))
     return np.ascontiguousarray(V, dtype=np.float64), off
+
+
+grown_arrays = polygon_arrays

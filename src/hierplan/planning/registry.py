@@ -18,7 +18,13 @@ from typing import Any, Protocol, runtime_checkable
 from hierplan.geometry import ConvexPolygon
 from hierplan.planning.cspace import DEFAULT_TOLERANCE
 from hierplan.planning.errors import PlannerNotFoundError, PlanningError
-from hierplan.planning.known import METHODS, STATUS_INVALID_WORLD, GlobalPlan, plan_known
+from hierplan.planning.known import (
+    METHODS,
+    SET_METHODS,
+    STATUS_INVALID_WORLD,
+    GlobalPlan,
+    plan_known,
+)
 from hierplan.world import Robot, World
 
 __all__ = [
@@ -101,22 +107,34 @@ class KnownPlanner:
     """The known-map planner (:func:`hierplan.planning.plan_known`) behind the protocol.
 
     Config: ``method`` (``"funnel"`` or ``"centroid"``), ``tolerance`` (m, the most the grown
-    obstacles' polygonal approximation may exceed the exact ones), ``grow_sets`` (bool).
+    obstacles' polygonal approximation may exceed the exact ones), ``grow_sets`` (bool),
+    ``sets`` (``"inflate"``: one large convex set per path segment, the default;
+    ``"triangles"``: Algorithm A's unions of channel triangles; see :func:`plan_known`).
 
     Raises:
-        PlanningError: at construction, for an unknown method or a non-positive tolerance.
+        PlanningError: at construction, for an unknown method or set construction, or a
+            non-positive tolerance.
     """
 
     def __init__(
-        self, method: str = "funnel", tolerance: float = DEFAULT_TOLERANCE, grow_sets: bool = True
+        self,
+        method: str = "funnel",
+        tolerance: float = DEFAULT_TOLERANCE,
+        grow_sets: bool = True,
+        sets: str = "inflate",
     ) -> None:
         if method not in METHODS:
             raise PlanningError(f"unknown planning method {method!r} (have: {', '.join(METHODS)})")
+        if sets not in SET_METHODS:
+            raise PlanningError(
+                f"unknown feasible-set method {sets!r} (have: {', '.join(SET_METHODS)})"
+            )
         if not (math.isfinite(tolerance) and tolerance > 0):
             raise PlanningError(f"tolerance must be a positive number of metres, got {tolerance}")
         self.method = method
         self.tolerance = float(tolerance)
         self.grow_sets = bool(grow_sets)
+        self.sets = sets
 
     @property
     def name(self) -> str:
@@ -128,7 +146,9 @@ class KnownPlanner:
         problems = request.problems()
         if problems:
             return GlobalPlan(STATUS_INVALID_WORLD, "; ".join(problems), self.method)
-        return plan_known(request.to_world(), self.method, self.tolerance, self.grow_sets)
+        return plan_known(
+            request.to_world(), self.method, self.tolerance, self.grow_sets, sets=self.sets
+        )
 
     def needs_replan(self, request: PlanRequest) -> bool:
         """A known map never needs replanning by itself (only when its inputs change)."""

@@ -14,14 +14,16 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import shapely
 from numpy.typing import ArrayLike, NDArray
 
-from hierplan.planning.errors import TriangulationError
+from hierplan.planning import native
+from hierplan.planning.errors import PlanningError, TriangulationError
 
-__all__ = ["TriangleLists", "Triangulation", "triangulate"]
+__all__ = ["BACKENDS", "TriangleLists", "Triangulation", "triangulate", "triangulate_holes"]
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.intp]
@@ -100,9 +102,12 @@ class Triangulation:
         When the point lies on a shared edge or vertex the triangle with the largest minimum
         barycentric margin is returned, so the choice is stable.
         """
-        p = np.asarray(point, dtype=np.float64)
         if len(self) == 0:
             return -1
+        p = np.asarray(point, dtype=np.float64)
+        if native.available():
+            t, margin = native.locate(self.native_arrays[0], float(p[0]), float(p[1]))
+            return t if margin >= -tol else -1
         P = self.points[self.triangles]
         a, b, c = P[:, 0], P[:, 1], P[:, 2]
 
@@ -253,6 +258,91 @@ def _neighbors(tris: IntArray, n_points: int) -> IntArray:
     return nbr.reshape(T, 3)
 
 
+def triangulate_holes(
+    shell: FloatArray, vertices: FloatArray, offsets: NDArray[np.int32]
+) -> Triangulation:
+    """Constrained Delaunay triangulation (Triangle) of the simple polygon ``shell`` (unclosed
+    ring, m) with convex ccw holes (concatenated ``vertices``, int32 ``offsets``) that are
+    pairwise disjoint and strictly inside it (what
+    :class:`~hierplan.planning.cspace.CSpace` records as ``shell`` and ``hole_mask``): the same
+    triangulation as :func:`triangulate` of that polygon, without going through its shapely
+    rings.
+
+    Raises:
+        TriangulationError: the triangle package is missing, or two vertices coincide.
+    """
+    if _triangle is None:
+        raise TriangulationError("the triangle package is not installed (`make setup`)")
+    S = np.asarray(shell, dtype=np.float64).reshape(-1, 2)
+    V = np.asarray(vertices, dtype=np.float64).reshape(-1, 2)
+    off = np.asarray(offsets, dtype=np.intp)
+    m, n = S.shape[0], V.shape[0]
+    pts = np.concatenate([S, V])
+    idx = np.arange(m + n, dtype=np.int32)
+    nxt = idx + 1
+    nxt[m - 1] = 0
+    if off.size > 1:
+        nxt[off[1:] - 1 + m] = off[:-1] + m  # each hole ring closes on its first vertex
+    segments = np.column_stack([idx, nxt])
+    data: dict[str, FloatArray | NDArray[np.int32]] = {"vertices": pts, "segments": segments}
+    if off.size > 1:
+        # The vertex mean of a convex polygon lies strictly inside it.
+        data["holes"] = np.add.reduceat(V, off[:-1], axis=0) / np.diff(off)[:, None]
+    flat = np.ascontiguousarray(pts).view(np.complex128).ravel()
+    if np.unique(flat).size != flat.size:
+        raise TriangulationError("two vertices of the region coincide")
+    return _from_triangle(_triangle.triangulate(data, "pnQBP"), pts)
+
+
+def _from_triangle(out: dict[str, Any], vertices: FloatArray) -> Triangulation:
+    """A :class:`Triangulation` from Triangle's output (ccw triangles, ``n`` neighbours)."""
+    if "triangles" not in out or len(out["triangles"]) == 0:
+        z = np.zeros((0, 3), dtype=np.intp)
+        return Triangulation(np.zeros((0, 2)), z, z.copy(), np.zeros(0), np.zeros((0, 2)))
+    points = np.asarray(out.get("vertices", vertices), dtype=np.float64).reshape(-1, 2)
+    if native.available():
+        scale = max(1e-12, float(np.ptp(points, axis=0).max()))
+        try:
+            t, nb, nb32, area, cent, corners = native.triangle_arrays(
+                points, out["triangles"], out["neighbors"], 1e-12 * scale * scale
+            )
+        except PlanningError:
+            pass  # a clockwise or degenerate triangle: the general path below
+        else:
+            mesh = Triangulation(
+                points=points, triangles=t, neighbors=nb, areas=area, centroids=cent
+            )
+            mesh.__dict__["native_arrays"] = (corners, nb32)  # prime the cached property
+            return mesh
+    tris = np.asarray(out["triangles"], dtype=np.intp).reshape(-1, 3)
+    P = points[tris]
+    e1 = P[:, 1] - P[:, 0]
+    e2 = P[:, 2] - P[:, 0]
+    cross = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
+    cw = cross < 0
+    if np.any(cw):  # Triangle writes ccw triangles; keep the invariant whatever happens
+        tris[cw] = tris[cw][:, ::-1]
+        P = points[tris]
+    area = 0.5 * np.abs(cross)
+    scale = max(1e-12, float(np.ptp(points, axis=0).max()))
+    keep_t = area > 1e-12 * scale * scale
+    if np.all(keep_t) and not np.any(cw):
+        # neighbors[t, i] is the triangle opposite vertex i: across edge (i+1, i+2), which is
+        # our edge k = i + 1.
+        nb = np.asarray(out["neighbors"], dtype=np.intp).reshape(-1, 3)
+        nbr = nb[:, [2, 0, 1]]
+    else:
+        tris, area, P = tris[keep_t], area[keep_t], P[keep_t]
+        nbr = _neighbors(tris, points.shape[0])
+    return Triangulation(
+        points=points,
+        triangles=tris,
+        neighbors=nbr,
+        areas=area,
+        centroids=P.mean(axis=1),
+    )
+
+
 def _triangulate_triangle(free: shapely.Polygon | shapely.MultiPolygon) -> Triangulation:
     """:func:`triangulate` through Triangle: the region's rings as a planar straight-line graph
     (every ring edge a segment), one point inside each hole to eat it from."""
@@ -295,35 +385,4 @@ def _triangulate_triangle(free: shapely.Polygon | shapely.MultiPolygon) -> Trian
             rest = shapely.difference(hole_polys[j], free)
             hp[j] = shapely.get_coordinates(shapely.point_on_surface(rest))[0]
         data["holes"] = hp
-    out = _triangle.triangulate(data, "pnQBP")
-    tris = np.asarray(out.get("triangles", np.zeros((0, 3))), dtype=np.intp).reshape(-1, 3)
-    points = np.asarray(out.get("vertices", vertices), dtype=np.float64).reshape(-1, 2)
-    if tris.shape[0] == 0:
-        z = np.zeros((0, 3), dtype=np.intp)
-        return Triangulation(np.zeros((0, 2)), z, z.copy(), np.zeros(0), np.zeros((0, 2)))
-    P = points[tris]
-    e1 = P[:, 1] - P[:, 0]
-    e2 = P[:, 2] - P[:, 0]
-    cross = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
-    cw = cross < 0
-    if np.any(cw):  # Triangle writes ccw triangles; keep the invariant whatever happens
-        tris[cw] = tris[cw][:, ::-1]
-        P = points[tris]
-    area = 0.5 * np.abs(cross)
-    scale = max(1e-12, float(np.ptp(points, axis=0).max()))
-    keep_t = area > 1e-12 * scale * scale
-    if np.all(keep_t) and not np.any(cw):
-        # neighbors[t, i] is the triangle opposite vertex i: across edge (i+1, i+2), which is
-        # our edge k = i + 1.
-        nb = np.asarray(out["neighbors"], dtype=np.intp).reshape(-1, 3)
-        nbr = nb[:, [2, 0, 1]]
-    else:
-        tris, area, P = tris[keep_t], area[keep_t], P[keep_t]
-        nbr = _neighbors(tris, points.shape[0])
-    return Triangulation(
-        points=points,
-        triangles=tris,
-        neighbors=nbr,
-        areas=area,
-        centroids=P.mean(axis=1),
-    )
+    return _from_triangle(_triangle.triangulate(data, "pnQBP"), vertices)

@@ -18,7 +18,8 @@ from hierplan.planning import (
     grow_obstacles,
     segments_for_tolerance,
 )
-from test.core.planning.conftest import convex_polygons
+from hierplan.world import World
+from test.core.planning.conftest import convex_polygons, worlds
 
 SQUARE = ConvexPolygon.from_vertices([[1, 1], [2, 1], [2, 2], [1, 2]])
 
@@ -95,3 +96,101 @@ def test_bad_cspace_input_is_rejected(
 ) -> None:
     with pytest.raises(CSpaceError, match=match):
         build_cspace(size, [SQUARE], radius, tol)
+
+
+def _native_or_skip() -> None:
+    from hierplan.planning import native
+
+    if not native.available():
+        pytest.skip("native planning kernels not built")
+
+
+@settings(max_examples=40)
+@given(
+    polys=st.lists(convex_polygons((0.0, 0.0, 3.0, 2.0)), min_size=1, max_size=6),
+    radius=st.floats(0.02, 0.2),
+)
+def test_native_minkowski_sums_match_the_numpy_merge(
+    polys: list[ConvexPolygon], radius: float
+) -> None:
+    _native_or_skip()
+    from hierplan.planning import cspace, native
+
+    seg = segments_for_tolerance(radius, 0.005)
+    disc = circumscribed_polygon(radius, seg)
+    got, _, _ = cspace._grow_native(polys, disc)
+    # The numpy merge, with the native path switched off for this call.
+    native._ok[:] = [False]
+    try:
+        want = grow_obstacles(polys, radius, seg)
+    finally:
+        native._ok[:] = [True]
+    for g, w in zip(got, want, strict=True):
+        assert g.shape == w.shape
+        assert np.allclose(g, w, rtol=0.0, atol=1e-12)
+
+
+@settings(max_examples=40)
+@given(polys=st.lists(convex_polygons((0.0, 0.0, 3.0, 2.0)), min_size=2, max_size=7))
+def test_native_touching_pairs_never_miss_an_intersection(polys: list[ConvexPolygon]) -> None:
+    _native_or_skip()
+    from hierplan.planning import native
+
+    V, off = native.polygon_arrays([p.vertices for p in polys])
+    geoms = [shapely.Polygon(p.vertices) for p in polys]
+    meeting = sum(
+        bool(shapely.intersects(geoms[i], geoms[j]))
+        for i in range(len(geoms))
+        for j in range(i + 1, len(geoms))
+    )
+    # Conservative: every intersecting pair counts (near misses within 1e-7 m may too).
+    near = sum(
+        bool(shapely.distance(geoms[i], geoms[j]) <= 1e-7)
+        for i in range(len(geoms))
+        for j in range(i + 1, len(geoms))
+    )
+    count = native.touching_pairs(V, off, 1e-7)
+    assert meeting <= count
+    assert count <= near
+
+
+@settings(max_examples=40)
+@given(
+    polys=st.lists(convex_polygons((0.0, 0.0, 3.0, 2.0)), min_size=1, max_size=5),
+    xy=st.tuples(st.floats(-0.5, 3.5), st.floats(-0.5, 2.5)),
+)
+def test_native_min_distance_matches_shapely(
+    polys: list[ConvexPolygon], xy: tuple[float, float]
+) -> None:
+    _native_or_skip()
+    from hierplan.planning import native
+
+    V, off = native.polygon_arrays([p.vertices for p in polys])
+    d = native.min_distance(np.array([xy]), V, off)[0]
+    want = min(
+        float(shapely.distance(shapely.Polygon(p.vertices), shapely.Point(xy))) for p in polys
+    )
+    assert d == pytest.approx(want, abs=1e-12)
+
+
+@settings(max_examples=40)
+@given(world=worlds(max_obstacles=8))
+def test_the_fast_cspace_path_builds_the_same_free_region(world: World) -> None:
+    """With the obstacles apart, the free region is assembled without overlays; it must be
+    the region the snap-rounded union and difference give."""
+    _native_or_skip()
+    from hierplan.planning import native
+
+    cs = build_cspace(world.field_size, world.obstacles, world.robot.radius)
+    native._ok[:] = [False]
+    try:
+        ref = build_cspace(world.field_size, world.obstacles, world.robot.radius)
+    finally:
+        native._ok[:] = [True]
+    assert ref.shell is None or not world.obstacles
+    assert cs.free.is_valid
+    sym = shapely.area(shapely.symmetric_difference(cs.free, ref.free))
+    assert sym <= 1e-9 * max(ref.free.area, 1.0)
+    if cs.shell is not None:
+        assert cs.hole_mask is not None
+        assert len(cs.free.interiors) == int(cs.hole_mask.sum())

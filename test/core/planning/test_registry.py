@@ -81,6 +81,26 @@ def test_bad_configuration_raises_planning_error() -> None:
         make_planner("known", sensor_horizon=3)
     with pytest.raises(PlanningError, match="tolerance"):
         make_planner("known", tolerance=0.0)
+    with pytest.raises(PlanningError, match="unknown feasible-set method"):
+        make_planner("known", sets="blobs")
+
+
+def test_the_feasible_set_construction_is_passed_through() -> None:
+    inflated = make_planner("known").plan(_request())
+    triangles = make_planner("known", sets="triangles").plan(_request())
+    assert inflated.ok
+    assert triangles.ok
+    assert triangles.channel == inflated.channel
+    # Algorithm A's sets are unions of channel triangles: the path's triangles, each in a set.
+    tri = triangles.triangulation
+    assert tri is not None
+    for t in triangles.channel:
+        c = tri.centroids[t]
+        assert any(s.contains(c, tol=1e-9) for s in triangles.feasible_sets)
+    # The inflated sets are one per path part and differ from Algorithm A's.
+    assert [s.vertices.shape for s in inflated.feasible_sets] != [
+        s.vertices.shape for s in triangles.feasible_sets
+    ]
 
 
 def test_a_registered_factory_receives_its_config() -> None:

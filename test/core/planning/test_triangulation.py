@@ -136,3 +136,25 @@ def test_invalid_region_is_rejected() -> None:
     bowtie = shapely.Polygon([(0, 0), (1, 1), (1, 0), (0, 1)])
     with pytest.raises(TriangulationError, match="not a valid polygon"):
         triangulate(bowtie)
+
+
+@settings(max_examples=30)
+@given(world=worlds())
+def test_the_array_fed_triangulation_matches_the_region_one(world: World) -> None:
+    from hierplan.planning.known import _triangulate_cspace
+
+    cs = build_cspace(world.field_size, world.obstacles, world.robot.radius)
+    if cs.free.is_empty or cs.shell is None:
+        return
+    tri = _triangulate_cspace(cs)
+    ref = triangulate(cs.free, backend="geos")
+    assert len(tri) == len(ref)
+    assert tri.areas.sum() == pytest.approx(cs.free.area, rel=1e-9)
+    polys = shapely.polygons(tri.points[tri.triangles])
+    assert np.all(shapely.covers(shapely.buffer(cs.free, 1e-9), polys))
+    for t in range(len(tri)):
+        for k in range(3):
+            u = tri.neighbors[t, k]
+            if u >= 0:
+                edge = {int(tri.triangles[t, k]), int(tri.triangles[t, (k + 1) % 3])}
+                assert edge <= set(tri.triangles[u].tolist())

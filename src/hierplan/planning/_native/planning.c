@@ -12,7 +12,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#define HP_ABI_VERSION 1
+#define HP_ABI_VERSION 2
 
 int hp_abi_version(void) { return HP_ABI_VERSION; }
 
@@ -433,7 +433,8 @@ static double overlap_area(const vec *p, int kp, const vec *q, int kq, vec *buf1
 int hp_inflated_sets(const double *wp_xy, int n_wp, const double *box_xy, const double *V_xy,
                      const int *off, int n_obs, double min_overlap, double tol, double split_gap,
                      double min_width, int max_sets, int max_verts, int *set_sizes,
-                     double *out_xy, int *n_sets, int *err_i, double *err_xy) {
+                     double *out_xy, double *out_A, double *out_b, int *n_sets, int *err_i,
+                     double *err_xy) {
   const vec *wp = (const vec *)wp_xy;
   const vec *V = (const vec *)V_xy;
   int total = off[n_obs];
@@ -585,6 +586,16 @@ int hp_inflated_sets(const double *wp_xy, int n_wp, const double *box_xy, const 
     }
     set_sizes[ns++] = hk;
     memcpy(out_xy + 2 * nv, hbuf, (size_t)hk * sizeof(vec));
+    /* A x <= b: the unit outward normal of each edge (vertex j to j + 1) and its offset. */
+    for (int j = 0; j < hk; j++) {
+      vec q = hbuf[j + 1 < hk ? j + 1 : 0];
+      double ex = q.x - hbuf[j].x, ey = q.y - hbuf[j].y;
+      double ln = hypot(ex, ey);
+      double nx = ey / ln, ny = -ex / ln;
+      out_A[2 * (nv + j)] = nx;
+      out_A[2 * (nv + j) + 1] = ny;
+      out_b[nv + j] = nx * hbuf[j].x + ny * hbuf[j].y;
+    }
     nv += hk;
   }
   *n_sets = ns;
@@ -886,4 +897,219 @@ done:
   free(pr);
   free(path);
   return rc;
+}
+
+/* -- C-space helpers ------------------------------------------------------------------------ */
+
+typedef struct {
+  double key;
+  int idx;
+  double ex, ey;
+} edge_k;
+
+static int cmp_edge(const void *pa, const void *pb) {
+  const edge_k *a = pa, *b = pb;
+  if (a->key < b->key) return -1;
+  if (a->key > b->key) return 1;
+  return a->idx - b->idx;
+}
+
+static int lowest(const vec *v, int k) {
+  int best = 0;
+  for (int i = 1; i < k; i++)
+    if (v[i].y < v[best].y || (v[i].y == v[best].y && v[i].x < v[best].x)) best = i;
+  return best;
+}
+
+/* Minkowski sums of n convex ccw obstacles (V/off) with the convex ccw polygon D (nd vertices)
+ * by merging edge sequences by angle (cspace.py grow_obstacles): obstacle i's sum has
+ * off[i+1] - off[i] + nd vertices, written to out_xy at off[i] + i * nd. */
+int hp_grow(const double *V_xy, const int *off, int n, const double *D_xy, int nd,
+            double *out_xy) {
+  const vec *V = (const vec *)V_xy, *D = (const vec *)D_xy;
+  vec *out = (vec *)out_xy;
+  int max_k = 0;
+  for (int i = 0; i < n; i++)
+    if (off[i + 1] - off[i] > max_k) max_k = off[i + 1] - off[i];
+  edge_k *E = malloc((size_t)(max_k + nd + 1) * sizeof(edge_k));
+  if (!E) return HP_NOMEM;
+  const double two_pi = 2.0 * 3.14159265358979323846;
+  int dl = lowest(D, nd);
+  for (int i = 0; i < n; i++) {
+    const vec *p = V + off[i];
+    int k = off[i + 1] - off[i], m = 0;
+    for (int j = 0; j < k + nd; j++) {
+      vec a, b;
+      int idx;
+      if (j < k) {
+        a = p[j];
+        b = p[j + 1 < k ? j + 1 : 0];
+        idx = j;
+      } else {
+        int q = j - k;
+        a = D[q];
+        b = D[q + 1 < nd ? q + 1 : 0];
+        idx = max_k + q;
+      }
+      double ex = b.x - a.x, ey = b.y - a.y;
+      double ang = atan2(ey, ex);
+      if (ang < 0.0) ang += two_pi;
+      if (ex == 0.0 && ey == 0.0) ang = 10.0;
+      E[m].key = ang;
+      E[m].idx = idx;
+      E[m].ex = ex;
+      E[m].ey = ey;
+      m++;
+    }
+    qsort(E, (size_t)m, sizeof(edge_k), cmp_edge);
+    int pl = lowest(p, k);
+    vec p0 = {p[pl].x + D[dl].x, p[pl].y + D[dl].y};
+    vec *o = out + off[i] + (size_t)i * nd;
+    double ax = 0.0, ay = 0.0;
+    o[0] = p0;
+    for (int j = 0; j + 1 < m; j++) {
+      ax += E[j].ex;
+      ay += E[j].ey;
+      o[j + 1].x = p0.x + ax;
+      o[j + 1].y = p0.y + ay;
+    }
+  }
+  free(E);
+  return HP_OK;
+}
+
+/* Pairs (i < j) of convex ccw polygons whose closed sets may meet: bounding boxes within tol
+ * and no separating edge normal with a gap above tol (conservative: touching counts). Writes
+ * up to max_pairs pairs; returns how many there are (more than max_pairs: call again). */
+int hp_touching_pairs(const double *V_xy, const int *off, int n, double tol, int *pairs,
+                      int max_pairs) {
+  const vec *V = (const vec *)V_xy;
+  keyed *order = malloc(((size_t)n + 1) * sizeof(keyed));
+  double *bb = malloc(4 * ((size_t)n + 1) * sizeof(double));
+  int total = off[n];
+  vec *N = malloc(((size_t)total + 1) * sizeof(vec));
+  int *nn = malloc(((size_t)n + 1) * sizeof(int));
+  if (!order || !bb || !N || !nn) {
+    free(order);
+    free(bb);
+    free(N);
+    free(nn);
+    return HP_NOMEM;
+  }
+  for (int i = 0; i < n; i++) {
+    double lx = INFINITY, ly = INFINITY, hx = -INFINITY, hy = -INFINITY;
+    for (int j = off[i]; j < off[i + 1]; j++) {
+      lx = fmin(lx, V[j].x);
+      ly = fmin(ly, V[j].y);
+      hx = fmax(hx, V[j].x);
+      hy = fmax(hy, V[j].y);
+    }
+    bb[4 * i] = lx;
+    bb[4 * i + 1] = ly;
+    bb[4 * i + 2] = hx;
+    bb[4 * i + 3] = hy;
+    order[i].key = lx;
+    order[i].idx = i;
+    nn[i] = normals(V + off[i], off[i + 1] - off[i], N + off[i]);
+  }
+  qsort(order, (size_t)n, sizeof(keyed), cmp_keyed);
+  int np_ = 0;
+  for (int a = 0; a < n; a++) {
+    int i = order[a].idx;
+    for (int b = a + 1; b < n; b++) {
+      int j = order[b].idx;
+      if (bb[4 * j] > bb[4 * i + 2] + tol) break;
+      if (bb[4 * j + 1] > bb[4 * i + 3] + tol || bb[4 * i + 1] > bb[4 * j + 3] + tol) continue;
+      /* disjoint() with a negative tolerance: separated only by a clear gap. */
+      if (disjoint(V + off[i], off[i + 1] - off[i], N + off[i], nn[i], V + off[j],
+                   off[j + 1] - off[j], N + off[j], nn[j], -tol))
+        continue;
+      if (np_ < max_pairs) {
+        pairs[2 * np_] = i < j ? i : j;
+        pairs[2 * np_ + 1] = i < j ? j : i;
+      }
+      np_++;
+    }
+  }
+  free(order);
+  free(bb);
+  free(N);
+  free(nn);
+  return np_;
+}
+
+/* Per point, the smallest distance to any of the convex ccw polygons (0 inside one). */
+void hp_min_distance(const double *pts_xy, int n_pts, const double *V_xy, const int *off,
+                     int n, double *out) {
+  const vec *P = (const vec *)pts_xy, *V = (const vec *)V_xy;
+  for (int p = 0; p < n_pts; p++) {
+    double best = INFINITY;
+    for (int i = 0; i < n && best > 0.0; i++) {
+      int k = off[i + 1] - off[i];
+      const vec *v = V + off[i];
+      int inside = k >= 3;
+      double d = INFINITY;
+      for (int j = 0; j < k; j++) {
+        vec w = v[j + 1 < k ? j + 1 : 0];
+        if (cross3(v[j], w, P[p]) < 0.0) inside = 0;
+        double dj = seg_dist(P[p], v[j], w);
+        if (dj < d) d = dj;
+      }
+      if (inside) d = 0.0;
+      if (d < best) best = d;
+    }
+    out[p] = best;
+  }
+}
+
+/* The triangle (of T, corners P) containing (x, y) with the largest smallest edge margin
+ * (triangulation.py Triangulation.locate); *margin gets that margin (m). */
+int hp_locate(const double *P_xy, int T, double x, double y, double *margin) {
+  const vec *P = (const vec *)P_xy;
+  int best = -1;
+  double bm = -INFINITY;
+  for (int t = 0; t < T; t++) {
+    double m = INFINITY;
+    for (int k = 0; k < 3; k++) {
+      vec u = P[3 * t + k], v = P[3 * t + (k + 1) % 3];
+      double ex = v.x - u.x, ey = v.y - u.y;
+      double s = (ex * (y - u.y) - ey * (x - u.x)) / hypot(ex, ey);
+      if (s < m) m = s;
+    }
+    if (m > bm) {
+      bm = m;
+      best = t;
+    }
+  }
+  *margin = bm;
+  return best;
+}
+
+/* Triangle's output (ccw triangles, neighbours opposite each vertex) as the arrays of a
+ * Triangulation: int64 triangles, neighbours across edge k (k -> k+1) as int64 and int32,
+ * areas, centroids and (T, 3, 2) corners. Returns how many triangles are clockwise or of area
+ * at most min_area (the caller then takes the general path) or HP_OK. */
+int hp_triangle_arrays(const double *pts_xy, const int *tris_in, const int *nbr_in, int T,
+                       double min_area, long *tris, long *nbr, int *nbr32, double *areas,
+                       double *centroids, double *corners) {
+  const vec *P = (const vec *)pts_xy;
+  int bad = 0;
+  for (int t = 0; t < T; t++) {
+    vec a = P[tris_in[3 * t]], b = P[tris_in[3 * t + 1]], c = P[tris_in[3 * t + 2]];
+    double cr = (b.x - a.x) * (c.y - a.y) - (b.y - a.y) * (c.x - a.x);
+    if (!(0.5 * cr > min_area)) bad++;
+    areas[t] = 0.5 * fabs(cr);
+    centroids[2 * t] = (a.x + b.x + c.x) / 3.0;
+    centroids[2 * t + 1] = (a.y + b.y + c.y) / 3.0;
+    for (int k = 0; k < 3; k++) {
+      tris[3 * t + k] = tris_in[3 * t + k];
+      int o = nbr_in[3 * t + (k + 2) % 3]; /* across edge k: opposite vertex k + 2 */
+      nbr[3 * t + k] = o;
+      nbr32[3 * t + k] = o;
+      vec p = P[tris_in[3 * t + k]];
+      corners[6 * t + 2 * k] = p.x;
+      corners[6 * t + 2 * k + 1] = p.y;
+    }
+  }
+  return bad;
 }
