@@ -103,6 +103,7 @@ def _accuracy(
     rng = np.random.default_rng(2026)
     truth = [Polygon(p.vertices) for p in world.obstacles]
     pos, head, ious = [], [], []
+    nees: list[Any] = []  # error^2 / reported variance, per frame, for x, y, theta
     missed = wrong = 0
     for k, pose in enumerate(_free_poses(world, n, seed=17)):
         res = loc.process(render.render(pose, rng), with_obstacles=k % iou_every == 0)
@@ -113,6 +114,9 @@ def _accuracy(
             h = abs((res.robot.theta - pose[2] + math.pi) % (2 * math.pi) - math.pi)
             pos.append(e)
             head.append(h)
+            signed_h = (res.robot.theta - pose[2] + math.pi) % (2 * math.pi) - math.pi
+            err = np.array([res.robot.x - pose[0], res.robot.y - pose[1], signed_h])
+            nees.append(err**2 / np.diag(res.robot.covariance))
             wrong += int(e > 0.03 or h > math.radians(10))
         if k % iou_every == 0:
             found = [Polygon(p.vertices) for p in res.obstacles]
@@ -133,6 +137,10 @@ def _accuracy(
         "iou_frames": len(ious) // len(truth),
         "obstacles_measured": loc.obstacles.measured,
         "obstacles_reused": loc.obstacles.reused,
+        # 1 for a covariance that matches the error (bias included); < 1 conservative.
+        "mean_error2_over_variance_x_y_theta": [float(v) for v in np.mean(nees, axis=0)]
+        if nees
+        else [],
     }
 
 
@@ -223,6 +231,11 @@ def main(argv: list[str]) -> None:
         print(
             f"| {name}: robot not found / wrong, of {r['frames']} | {r['not_found']} / "
             f"{r['wrong_over_3cm_or_10deg']} | 0 / 0 |"
+        )
+        nx, ny, nt = r["mean_error2_over_variance_x_y_theta"]
+        print(
+            f"| {name}: covariance check, mean error^2 / reported variance (x, y, theta) | "
+            f"{nx:.2f}, {ny:.2f}, {nt:.2f} | about 1 |"
         )
     print("\nStream mode (tracking; obstacles on every frame, outlines reused):\n")
     print("| measure | value | target |")
