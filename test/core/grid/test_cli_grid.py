@@ -71,6 +71,22 @@ def test_explore_world_json_and_figure(tmp_path: Path) -> None:
     assert fig.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
+def test_explore_replan_policy_option(tmp_path: Path) -> None:
+    """--replan changed searches after every map change; the default only when the plan breaks.
+    Both reach the goal on the same world, and the JSON says which policy ran."""
+    runs = {}
+    for policy in ("invalidated", "changed"):
+        out = tmp_path / f"{policy}.json"
+        assert main(["explore", "paper_unknown", "--replan", policy, "--json", str(out)]) == 0
+        runs[policy] = json.loads(out.read_text())
+        assert runs[policy]["replan_policy"] == policy
+        assert runs[policy]["status"] == "reached"
+    assert runs["changed"]["replans"] > runs["invalidated"]["replans"]
+    with pytest.raises(SystemExit) as exc:
+        main(["explore", "paper_unknown", "--replan", "never"])
+    assert exc.value.code == 2
+
+
 def test_explore_map_cells_and_exit_codes(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:

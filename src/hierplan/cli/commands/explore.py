@@ -13,6 +13,7 @@ from hierplan.cli import EXIT_INVALID, EXIT_NO_ANSWER, EXIT_OK
 from hierplan.grid import (
     ALGORITHMS,
     BACKENDS,
+    REPLAN_POLICIES,
     GridError,
     GridFrame,
     OccupancyGrid,
@@ -31,7 +32,9 @@ def register(sub: Any) -> None:
         description=(
             "The robot starts knowing nothing (unknown cells are assumed free), senses every "
             "cell within the square sensor horizon, moves one cell along its plan and replans "
-            "when it learned something. The input is a world file (or bundled world name), "
+            "by --replan: 'invalidated' (default) searches again only when a newly sensed "
+            "obstacle breaks the rest of the plan, a cell turns free or the robot leaves the "
+            "plan; 'changed' after every change to the sensed map. The input is a world file (or bundled world name), "
             "rasterised on world.unknown.grid_cells (default 50 x 50) with obstacles grown by "
             "the robot radius, or a Moving AI .map. --start/--goal are metres in frame map for "
             "a world (default: the world's start and goal) and cell column/row for a .map "
@@ -70,6 +73,12 @@ def register(sub: Any) -> None:
         choices=ALGORITHMS,
         default="dstar-lite",
         help="replanner (astar searches from scratch at every replan)",
+    )
+    p.add_argument(
+        "--replan",
+        choices=REPLAN_POLICIES,
+        default="invalidated",
+        help="when to search again (default: only when the plan is invalidated)",
     )
     p.add_argument(
         "--backend",
@@ -128,6 +137,7 @@ def run(args: argparse.Namespace) -> int:
             connectivity=args.connectivity,
             algorithm=args.algorithm,
             backend=args.backend,
+            replan=args.replan,
         )
     except (GridError, WorldError) as exc:
         print(f"hierplan explore: error: {exc}", file=sys.stderr)
@@ -152,6 +162,7 @@ def run(args: argparse.Namespace) -> int:
         "path": path_out,
         "path_cells": [list(c) for c in result.path],
         "length_cells": result.length,
+        "replan_policy": args.replan,
         "replans": result.replans,
         "expansions": result.expansions,
         "time_ms": result.time_ms,
