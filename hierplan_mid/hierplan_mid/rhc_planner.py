@@ -392,11 +392,20 @@ class RhcPlannerNode(Node):
         if age > self._p("pose_timeout"):
             self._halt(PlannerStatus.STALE_INPUT, f"robot_pose is {age:.2f} s old")
             return
+        if now - stamp > self._p("pose_timeout"):
+            # Received recently but measured long ago (a lagging camera or localiser, or a
+            # lagging /clock with use_sim_time): planning from it "now" would start the plan
+            # where the robot was, not where it is (seen: 0.4 m behind at time scale 2 on a
+            # loaded machine, and the robot drove into an obstacle). It is a stale pose.
+            self._halt(
+                PlannerStatus.STALE_INPUT, f"robot_pose was measured {now - stamp:.2f} s ago"
+            )
+            return
         self._halted_reason = None
-        # The plan starts at the pose's own stamp when it is plausible (not in the future, not
-        # older than pose_timeout): commands are evaluated at "now", so the camera and transport
-        # latency between the measurement and this solve is accounted for.
-        t_plan = stamp if 0.0 <= now - stamp <= self._p("pose_timeout") else now
+        # The plan starts at the pose's own stamp (unless that is in the future: other
+        # clocks): commands are evaluated at "now", so the camera and transport latency
+        # between the measurement and this solve is accounted for.
+        t_plan = stamp if stamp <= now else now
         before = planner.trajectory
         try:
             rep = planner.step(t_plan, pose)
