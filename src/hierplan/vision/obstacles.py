@@ -25,6 +25,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from hierplan.geometry import ConvexPolygon
+from hierplan.vision import native as _native
 from hierplan.vision.calibration import Calibration
 from hierplan.vision.errors import VisionError
 
@@ -121,6 +122,10 @@ class ObstacleDetector:
     blocks). The mask itself is computed from every frame. ``reused`` and ``measured`` count
     the two outcomes.
 
+    ``native``: map the hulls to polygons with the C kernel of :mod:`hierplan.vision.native`
+    (``None``: when it can be built and loaded; ``True``: required; ``False``: plain Python,
+    the reference). Both give the same polygons (to rounding).
+
     Raises:
         VisionError: a parameter out of range.
     """
@@ -134,6 +139,7 @@ class ObstacleDetector:
         edge_offset_px: float = 0.3,
         floor_cell: int = 8,
         reuse: bool = False,
+        native: bool | None = None,
     ) -> None:
         if not 0 < dark_ratio < 1:
             raise VisionError(f"dark_ratio must be in (0, 1), got {dark_ratio}")
@@ -157,6 +163,13 @@ class ObstacleDetector:
         self._half = (max(w // 2, 1), max(h // 2, 1))
         self._kernel = np.ones((7, 7), np.uint8)
         self._hinv = [[float(c) for c in row] for row in calibration.H_inv]
+        self._h = np.ascontiguousarray(calibration.H_inv, dtype=np.float64)
+        self._lib = None if native is False else _native.load()
+        if native and self._lib is None:
+            raise VisionError(
+                f"the native obstacle kernel {_native.LIBRARY_PATH.name} cannot be built or "
+                "loaded (no C compiler?); use native=None or False"
+            )
         self._roi: ImageU8 | None = None
         if calibration.field is not None:
             fw, fh = calibration.field
@@ -234,9 +247,21 @@ class ObstacleDetector:
             self.reused += 1
             return list(self._ref_polygons)
         self.measured += 1
+        outlines = self._outlines(mask)
+        if self._lib is not None and outlines:
+            found = [
+                ConvexPolygon(vertices=v, A=a, b=b)
+                for v, a, b, _ in sorted(
+                    _native.hulls_to_polygons(self._lib, outlines, self.edge_offset_px, self._h),
+                    key=lambda r: -r[3],
+                )
+            ]
+            if self.reuse:
+                self._ref_mask, self._ref_polygons = mask, found
+            return list(found)
         h = self._hinv
         polys: list[tuple[ConvexPolygon, float]] = []
-        for outline in self._outlines(mask):
+        for outline in outlines:
             world: list[tuple[float, float]] = []
             for u, v in _offset_convex(outline.tolist(), self.edge_offset_px):
                 # The homography preserves convexity on the field's side of the horizon.

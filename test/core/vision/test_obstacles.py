@@ -192,6 +192,33 @@ def test_reuse_only_while_the_dark_mask_is_unchanged(world: World) -> None:
     assert (det.measured, det.reused) == (4, 8)
 
 
+@pytest.mark.parametrize(
+    ("opts", "tilt"),
+    [
+        (RenderOptions(noise=2.0, blur=0.7), 0.0),
+        (RenderOptions(noise=5.0, blur=1.0, lighting=0.3), 0.3),
+    ],
+)
+def test_native_kernel_gives_the_python_polygons(
+    world: World, opts: RenderOptions, tilt: float
+) -> None:
+    """The C kernel (built on first use; this machine has a compiler) and the plain-Python
+    reference give the same polygons, vertex for vertex, with the same half-planes."""
+    cal = default_calibration(world.field_size, tilt=tilt)
+    render = Renderer(world, cal, opts)
+    rng = np.random.default_rng(8)
+    native, python = ObstacleDetector(cal, native=True), ObstacleDetector(cal, native=False)
+    for pose in [(0.3, 0.3, 0.7), None, (2.0, 1.2, -1.0)]:
+        img = render.render(pose, rng)
+        img[200:206, 40:46] = 20  # and a small extra obstacle
+        a, b = native.detect(img), python.detect(img)
+        assert len(a) == len(b) == len(world.obstacles) + 1
+        for p, q in zip(a, b, strict=True):
+            np.testing.assert_allclose(p.vertices, q.vertices, rtol=0, atol=1e-12)
+            np.testing.assert_allclose(p.A, q.A, rtol=0, atol=1e-12)
+            np.testing.assert_allclose(p.b, q.b, rtol=0, atol=1e-12)
+
+
 def test_polygons_differ() -> None:
     a = _square(1, 1)
     assert not polygons_differ(a, _square(1.005, 1), 0.01)
