@@ -20,6 +20,7 @@ import pytest
 
 from hierplan.bag import open_bag
 from hierplan.world import load_world
+from test.core.bag.rosbag2_format import check_rosbag2_bag
 from test.harness import Graph
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
@@ -56,6 +57,11 @@ def check_run(out: Path, world_name: str) -> None:
     assert summary["outcome"] == "goal reached"
     for name in ("map.png", "wheel_speeds.png", "world.yaml"):
         assert (out / name).stat().st_size > 0
+    # The bag is what rosbag2 (Jazzy) reads: metadata v9, MCAP profile ros2, ros2msg schemas,
+    # CDR messages, offered QoS as rosbag2 writes it (see test/core/bag/rosbag2_format.py).
+    meta = check_rosbag2_bag(out / "bag")
+    recorded = {t["topic_metadata"]["name"] for t in meta["topics_with_message_count"]}
+    assert {"/image_raw", "/robot_pose", "/feasible_sets", "/wheel_speeds"} <= recorded
     gt: list[tuple[float, float]] = []
     wheels: list[tuple[float, float]] = []
     with open_bag(out / "bag") as bag:
@@ -88,8 +94,10 @@ def test_known_scenario_reaches_the_goal(graph: Graph) -> None:
 
 @pytest.mark.xfail(
     reason=(
-        "flaky (1 of 3 runs here): after many replans near the goal the robot can stop making "
-        "progress for over 20 s while every node reports OK; see the README's closed-loop notes"
+        "not yet reliable (failed 5 of 7 runs here while the mid-level solver was being changed "
+        "and the machine was loaded): after a stop near a 0.4 m passage's wall the "
+        "non-reversing robot can face a set boundary a few cm ahead, and every solve from "
+        "there fails certification; see the README's closed-loop notes"
     ),
     strict=False,
 )
