@@ -291,17 +291,11 @@ def _clear_of_each_other(
 ) -> NDArray[np.bool_] | None:
     """When the grown obstacles (concatenated ccw vertex arrays) are pairwise apart by a clear
     gap, which of them lie strictly inside the shrunk field by a clear gap; else None."""
-    sizes = np.diff(off)
-    if not native.available() or np.any(sizes < 3):
+    if not native.available() or np.any(np.diff(off) < 3):
         return None
-    if native.touching_pairs(V, off, _CLEAR) != 0:
-        return None
-    starts = off[:-1]
-    lo_x, lo_y = np.minimum.reduceat(V[:, 0], starts), np.minimum.reduceat(V[:, 1], starts)
-    hi_x, hi_y = np.maximum.reduceat(V[:, 0], starts), np.maximum.reduceat(V[:, 1], starts)
-    lo, hix, hiy = radius + _CLEAR, w - radius - _CLEAR, h - radius - _CLEAR
-    inner: NDArray[np.bool_] = (lo_x > lo) & (lo_y > lo) & (hi_x < hix) & (hi_y < hiy)
-    return inner
+    box = (radius, radius, w - radius, h - radius)
+    count, inner = native.touching_pairs(V, off, _CLEAR, box)
+    return inner if count == 0 else None
 
 
 def _subtract(shrunk: shapely.Polygon, union: shapely.Geometry) -> shapely.Geometry:

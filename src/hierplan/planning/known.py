@@ -176,11 +176,12 @@ def _maybe_in_collision(world: World) -> bool:
     """Cheap vectorised pre-check of :meth:`World.collisions` (which loops in Python)."""
     r = world.robot.radius
     w, h = world.field_size
-    pts = np.array([world.start[:2], world.goal], dtype=np.float64)
-    if np.any(pts < r) or np.any(pts[:, 0] > w - r) or np.any(pts[:, 1] > h - r):
+    xy = (float(world.start[0]), float(world.start[1]), float(world.goal[0]), float(world.goal[1]))
+    if min(xy) < r or max(xy[0], xy[2]) > w - r or max(xy[1], xy[3]) > h - r:
         return True
     if not world.obstacles:
         return False
+    pts = np.array(xy, dtype=np.float64).reshape(2, 2)
     if native.available():
         d = native.min_distance(pts, *native.polygon_arrays([o.vertices for o in world.obstacles]))
         return bool(np.any(d < r + 1e-6))

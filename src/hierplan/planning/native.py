@@ -40,7 +40,7 @@ __all__ = [
 ]
 
 #: The ABI version the library must report (bumped with every change of a C signature).
-ABI_VERSION = 2
+ABI_VERSION = 3
 #: Where the shared library is looked for.
 LIBRARY_PATH = Path(__file__).resolve().parent / "_native" / "libplanning.so"
 
@@ -70,7 +70,7 @@ _SIGNATURES: dict[str, tuple[Any, list[Any]]] = {
         [_vp, _vp, _int, _dbl, _dbl, _dbl, _dbl, _int, _int, _int, _int, _dbl, _int, *[_vp] * 6],
     ),
     "hp_grow": (_int, [_vp, _vp, _int, _vp, _int, _vp]),
-    "hp_touching_pairs": (_int, [_vp, _vp, _int, _dbl, _vp, _int]),
+    "hp_touching_pairs": (_int, [_vp, _vp, _int, _dbl, _vp, _int, _vp, _vp]),
     "hp_min_distance": (None, [_vp, _int, _vp, _vp, _int, _vp]),
     "hp_locate": (_int, [_vp, _int, _dbl, _dbl, _vp]),
     "hp_triangle_arrays": (_int, [_vp, _vp, _vp, _int, _dbl, *[_vp] * 6]),
@@ -306,20 +306,32 @@ def grow(
     return out, (off + np.arange(n + 1, dtype=np.int32) * nd).astype(np.int32)
 
 
-def touching_pairs(vertices: FloatArray, offsets: NDArray[np.int32], tol: float) -> int:
+def touching_pairs(
+    vertices: FloatArray,
+    offsets: NDArray[np.int32],
+    tol: float,
+    box: tuple[float, float, float, float] = (-np.inf, -np.inf, np.inf, np.inf),
+) -> tuple[int, NDArray[np.bool_]]:
     """How many pairs of the convex ccw polygons may meet (within ``tol`` m, conservatively:
-    a pair counts unless a clear gap above ``tol`` separates it)."""
+    a pair counts unless a clear gap above ``tol`` separates it), and which polygons lie
+    strictly inside ``box`` = (xmin, ymin, xmax, ymax) by more than ``tol``."""
     lib = load_library()
     V = np.ascontiguousarray(vertices, dtype=np.float64)
+    if V.shape[0] == 0:
+        V = np.zeros((1, 2))
     off = np.ascontiguousarray(offsets, dtype=np.int32)
     n = int(off.size - 1)
-    if n < 2:
-        return 0
+    bx = np.array(box, dtype=np.float64)
+    inner = np.zeros(max(n, 1), dtype=np.uint8)
     pairs = np.empty(2, dtype=np.int32)
-    count = int(lib.hp_touching_pairs(_ptr(V), _ptr(off), n, float(tol), _ptr(pairs), 0))
+    count = int(
+        lib.hp_touching_pairs(
+            _ptr(V), _ptr(off), n, float(tol), _ptr(pairs), 0, _ptr(bx), _ptr(inner)
+        )
+    )
     if count < 0:
         raise PlanningError("native overlap test ran out of memory")
-    return count
+    return count, inner[:n].astype(bool)
 
 
 def min_distance(

@@ -149,7 +149,7 @@ def test_native_touching_pairs_never_miss_an_intersection(polys: list[ConvexPoly
         for i in range(len(geoms))
         for j in range(i + 1, len(geoms))
     )
-    count = native.touching_pairs(V, off, 1e-7)
+    count, _ = native.touching_pairs(V, off, 1e-7)
     assert meeting <= count
     assert count <= near
 

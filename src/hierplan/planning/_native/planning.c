@@ -12,7 +12,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#define HP_ABI_VERSION 2
+#define HP_ABI_VERSION 3
 
 int hp_abi_version(void) { return HP_ABI_VERSION; }
 
@@ -980,9 +980,10 @@ int hp_grow(const double *V_xy, const int *off, int n, const double *D_xy, int n
 
 /* Pairs (i < j) of convex ccw polygons whose closed sets may meet: bounding boxes within tol
  * and no separating edge normal with a gap above tol (conservative: touching counts). Writes
- * up to max_pairs pairs; returns how many there are (more than max_pairs: call again). */
+ * up to max_pairs pairs; returns how many there are (more than max_pairs: call again). Also
+ * flags in inner[i] the polygons whose bounding box lies inside box by more than tol. */
 int hp_touching_pairs(const double *V_xy, const int *off, int n, double tol, int *pairs,
-                      int max_pairs) {
+                      int max_pairs, const double *box, unsigned char *inner) {
   const vec *V = (const vec *)V_xy;
   keyed *order = malloc(((size_t)n + 1) * sizeof(keyed));
   double *bb = malloc(4 * ((size_t)n + 1) * sizeof(double));
@@ -1008,6 +1009,8 @@ int hp_touching_pairs(const double *V_xy, const int *off, int n, double tol, int
     bb[4 * i + 1] = ly;
     bb[4 * i + 2] = hx;
     bb[4 * i + 3] = hy;
+    /* Strictly inside the box (xmin, ymin, xmax, ymax) by more than tol. */
+    inner[i] = lx > box[0] + tol && ly > box[1] + tol && hx < box[2] - tol && hy < box[3] - tol;
     order[i].key = lx;
     order[i].idx = i;
     nn[i] = normals(V + off[i], off[i + 1] - off[i], N + off[i]);
