@@ -2,11 +2,15 @@
 
 1. Solve time of every receding-horizon step of the offline closed loop on the paper's known
    world and on random worlds (p50 / p99, wall clock and this process's CPU time: the machine is
-   shared, so wall time includes waiting for a core).
+   shared, so wall time includes waiting for a core). A step's solve time is every OCP solve
+   it made (warm, fallback, retries) including the dense certificate of each; the whole-step
+   CPU adds the set assignment, the guesses and the bookkeeping.
 2. The paper's thesis: the feasible-set OCP against the monolithic OCP (every obstacle as
    nonlinear separating-line constraints) on worlds with 6, 25 and 50 obstacles -- the same
    start states, targets, horizon and cold-start guess for both; solve time and success rate
-   (converged and certified on a dense grid).
+   (converged and certified on a dense grid). The feasible-set OCP is solved with the default
+   solver (SQP, IPOPT as its fallback) and with IPOPT alone, the same solver as the monolithic
+   OCP.
 
 ``python -m bench.bench_trajectory [--loops N] [--instances K] [--quick]``; prints Markdown
 tables and writes ``out/bench/trajectory.json``.
@@ -29,6 +33,10 @@ from hierplan.trajectory import (
     FeasibleSetOCP,
     InitialState,
     MonolithicOCP,
+    OCPConfig,
+    RecedingHorizonPlanner,
+    RHCConfig,
+    StepReport,
     assign_sets,
     min_clearance,
     rollout_guess,
@@ -45,6 +53,22 @@ def _pct(v: list[float], q: float) -> float:
     return float(np.percentile(v, q)) if v else math.nan
 
 
+class _TimedPlanner(RecedingHorizonPlanner):
+    """The planner with the CPU time of every whole step recorded (the solves plus the set
+    assignment, the guesses and the bookkeeping around them)."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self.step_cpu_ms: list[float] = []
+
+    def step(self, t: float, pose: Any) -> StepReport:
+        c0 = time.process_time()
+        rep = super().step(t, pose)
+        if rep.solve_ms > 0:
+            self.step_cpu_ms.append((time.process_time() - c0) * 1e3)
+        return rep
+
+
 def rhc_loops(worlds: list[World]) -> list[dict[str, Any]]:
     """Closed loop on each world: per-step solve times, outcome, clearance."""
     rows = []
@@ -53,8 +77,12 @@ def rhc_loops(worlds: list[World]) -> list[dict[str, Any]]:
         if plan.status != "ok":
             rows.append({"world": w.name, "status": plan.status})
             continue
+        planner = _TimedPlanner(w.robot, RHCConfig())
+        c0 = time.process_time()
+        planner.ocp.warm_up()  # as the node does before its first solve
+        warm_up_s = time.process_time() - c0
         t0 = time.perf_counter()
-        res = simulate(w, plan.feasible_sets, plan.waypoints)
+        res = simulate(w, plan.feasible_sets, plan.waypoints, planner=planner)
         wall = time.perf_counter() - t0
         xy = [(s.x, s.y) for s in res.samples]
         rows.append(
@@ -72,6 +100,9 @@ def rhc_loops(worlds: list[World]) -> list[dict[str, Any]]:
                 "robot_radius_m": w.robot.radius,
                 "wall_ms": res.solve_ms,
                 "cpu_ms": res.cpu_ms,
+                "step_cpu_ms": planner.step_cpu_ms,
+                "warm_up_cpu_s": warm_up_s,
+                "fallback_steps": sum("IPOPT" in r.solver_status for r in res.reports),
             }
         )
     return rows
@@ -108,15 +139,16 @@ def compare(counts: list[int], per_count: int, k: int) -> list[dict[str, Any]]:
             if n == 6
             else [random_world(n, seed) for seed in range(1, per_count + 1)]
         )
-        fs_ms, fs_cpu, mo_ms, mo_cpu = [], [], [], []
-        fs_ok = mo_ok = total = 0
+        fs_ms, fs_cpu, mo_ms, mo_cpu, ip_cpu = [], [], [], [], []
+        fs_ok = mo_ok = ip_ok = total = 0
         build_s = []
         size: tuple[int, int] = (0, 0)
         for w in worlds:
             plan = plan_known(w)
             if plan.status != "ok":
                 continue
-            fs = FeasibleSetOCP(w.robot)
+            fs = FeasibleSetOCP(w.robot)  # the default solver (SQP, IPOPT as its fallback)
+            fs_ip = FeasibleSetOCP(w.robot, OCPConfig(solver="ipopt"))
             b0 = time.perf_counter()
             mono = MonolithicOCP(w)
             build_s.append(time.perf_counter() - b0)
@@ -129,7 +161,12 @@ def compare(counts: list[int], per_count: int, k: int) -> list[dict[str, Any]]:
                     InitialState(*pose), target, [plan.feasible_sets[j] for j in assign], guess
                 )
                 r2 = mono.solve(pose, target, guess)
+                r3 = fs_ip.solve(
+                    InitialState(*pose), target, [plan.feasible_sets[j] for j in assign], guess
+                )
                 total += 1
+                ip_ok += r3.ok
+                ip_cpu.append(r3.cpu_ms)
                 fs_ok += r1.ok
                 mo_ok += r2.ok
                 fs_ms.append(r1.solve_ms)
@@ -142,6 +179,11 @@ def compare(counts: list[int], per_count: int, k: int) -> list[dict[str, Any]]:
                 "worlds": len(worlds),
                 "instances": total,
                 "fs_success": fs_ok / total if total else math.nan,
+                "fs_ipopt_success": ip_ok / total if total else math.nan,
+                "fs_ipopt_cpu_ms_p50": _pct(ip_cpu, 50),
+                "speedup_cpu_p50_same_solver": _pct(mo_cpu, 50) / _pct(ip_cpu, 50)
+                if ip_cpu
+                else math.nan,
                 "mono_success": mo_ok / total if total else math.nan,
                 "fs_wall_ms_p50": _pct(fs_ms, 50),
                 "mono_wall_ms_p50": _pct(mo_ms, 50),
@@ -171,9 +213,9 @@ def main(argv: list[str]) -> None:
     print("\n### Receding-horizon solve time per step (offline closed loop)\n")
     print(
         "| world | obstacles | steps | failed steps | goal | min clearance (m) | "
-        "wall p50 / p99 (ms) | CPU p50 / p99 (ms) |"
+        "wall p50 / p99 (ms) | CPU p50 / p99 (ms) | IPOPT fallbacks | whole step CPU p50 / p99 (ms) |"
     )
-    print("|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     for r in loops:
         if r["status"] != "ok":
             print(f"| {r['world']} | - | - | - | {r['status']} | - | - | - |")
@@ -182,23 +224,48 @@ def main(argv: list[str]) -> None:
             f"| {r['world']} | {r['obstacles']} | {r['steps']} | {r['failed_steps']} | "
             f"{'yes' if r['reached_goal'] else 'no'} | {r['min_clearance_m']:.3f} | "
             f"{_pct(r['wall_ms'], 50):.1f} / {_pct(r['wall_ms'], 99):.1f} | "
-            f"{_pct(r['cpu_ms'], 50):.1f} / {_pct(r['cpu_ms'], 99):.1f} |"
+            f"{_pct(r['cpu_ms'], 50):.1f} / {_pct(r['cpu_ms'], 99):.1f} | "
+            f"{r['fallback_steps']} | "
+            f"{_pct(r['step_cpu_ms'], 50):.1f} / {_pct(r['step_cpu_ms'], 99):.1f} |"
         )
+    ok = [r for r in loops if r["status"] == "ok"]
+    all_wall = [v for r in ok for v in r["wall_ms"]]
+    all_cpu = [v for r in ok for v in r["cpu_ms"]]
+    all_step = [v for r in ok for v in r["step_cpu_ms"]]
+    pooled = {
+        "steps": len(all_cpu),
+        "wall_ms_p50": _pct(all_wall, 50),
+        "wall_ms_p99": _pct(all_wall, 99),
+        "cpu_ms_p50": _pct(all_cpu, 50),
+        "cpu_ms_p99": _pct(all_cpu, 99),
+        "step_cpu_ms_p50": _pct(all_step, 50),
+        "step_cpu_ms_p99": _pct(all_step, 99),
+    }
+    print(
+        f"| all ({len(all_cpu)} steps) | | | | | | "
+        f"{pooled['wall_ms_p50']:.1f} / {pooled['wall_ms_p99']:.1f} | "
+        f"{pooled['cpu_ms_p50']:.1f} / {pooled['cpu_ms_p99']:.1f} | | "
+        f"{pooled['step_cpu_ms_p50']:.1f} / {pooled['step_cpu_ms_p99']:.1f} |"
+    )
     print("\nfeasible-set vs monolithic OCP ...", flush=True)
     counts = [6, 25] if a.quick else [6, 25, 50]
     comp = compare(counts, 1, a.instances)
     print("\n### Feasible-set OCP vs monolithic OCP (cold solves, same instances)\n")
     print(
-        "| obstacles | instances | success FS / mono | wall p50 FS / mono (ms) | "
-        "CPU p50 FS / mono (ms) | speed-up (CPU p50) | mono NLP vars x cons |"
+        "| obstacles | instances | success FS / FS-IPOPT / mono | wall p50 FS / mono (ms) | "
+        "CPU p50 FS / FS-IPOPT / mono (ms) | speed-up (CPU p50) FS / FS-IPOPT | "
+        "mono NLP vars x cons |"
     )
     print("|---|---|---|---|---|---|---|")
     for r in comp:
         print(
             f"| {r['obstacles']} | {r['instances']} | {r['fs_success']:.0%} / "
-            f"{r['mono_success']:.0%} | {r['fs_wall_ms_p50']:.1f} / {r['mono_wall_ms_p50']:.1f} | "
-            f"{r['fs_cpu_ms_p50']:.1f} / {r['mono_cpu_ms_p50']:.1f} | "
-            f"{r['speedup_cpu_p50']:.1f}x | {r['mono_nlp_size'][0]} x {r['mono_nlp_size'][1]} |"
+            f"{r['fs_ipopt_success']:.0%} / {r['mono_success']:.0%} | "
+            f"{r['fs_wall_ms_p50']:.1f} / {r['mono_wall_ms_p50']:.1f} | "
+            f"{r['fs_cpu_ms_p50']:.1f} / {r['fs_ipopt_cpu_ms_p50']:.1f} / "
+            f"{r['mono_cpu_ms_p50']:.1f} | {r['speedup_cpu_p50']:.1f}x / "
+            f"{r['speedup_cpu_p50_same_solver']:.1f}x | "
+            f"{r['mono_nlp_size'][0]} x {r['mono_nlp_size'][1]} |"
         )
     OUT.parent.mkdir(parents=True, exist_ok=True)
     OUT.write_text(
@@ -207,6 +274,7 @@ def main(argv: list[str]) -> None:
                 "machine": platform.platform(),
                 "note": "2 shared cores; wall includes waiting for CPU, cpu_ms is this process",
                 "loops": loops,
+                "pooled": pooled,
                 "comparison": comp,
             },
             indent=1,

@@ -105,7 +105,8 @@ class OCPConfig:
         sqp_max_iter: SQP iteration limit (a warm step needs 2-5; beyond this IPOPT takes over).
         fast_cold: with ``solver="sqpmethod"``, try the SQP on cold solves too (first plan,
             retries) before IPOPT.
-        max_set_edges: rows of the structure built by :meth:`FeasibleSetOCP.warm_up`.
+        max_set_edges: the largest set edge count :meth:`FeasibleSetOCP.warm_up` builds
+            structures for (larger sets get theirs at their first solve).
         continuity_weight: > 0: speed and acceleration continuity with the previous plan as a
             penalty of this weight (never makes a problem infeasible; the default); 0: as hard
             equality constraints.
@@ -123,7 +124,7 @@ class OCPConfig:
     solver: str = "sqpmethod"
     max_iter: int = 40
     sqp_max_iter: int = 20
-    max_set_edges: int = 4
+    max_set_edges: int = 6
     continuity_weight: float = 10.0
     fast_cold: bool = True
 
@@ -414,23 +415,32 @@ class FeasibleSetOCP:
         self._structures: dict[tuple[int, int], _Structure] = {}
         self._duals: dict[tuple[int, bool], tuple[Any, Any]] = {}
         self._bounds: dict[tuple[bytes, bytes], tuple[Any, Any]] = {}
+        #: The phases (s) :meth:`warm_up` builds: a receding-horizon planner sets the phases
+        #: of its time grid here.
+        self.phases: tuple[float, ...] = (0.0,)
 
     def phase_basis(self, phase: float) -> SplineBasis:
         """The spline of a solve at ``phase`` (s): see :meth:`OCPConfig.basis`."""
         return self.config.basis(phase)
 
     def structure(self, max_edges: int, phase: float = 0.0) -> _Structure:
-        """The built NLP for sets of ``max_edges`` edges and the given phase (s, rounded to
-        1 ms); each is built once and cached."""
-        m = max(3, max_edges)
+        """The built NLP for sets of up to ``max_edges`` edges and the given phase (s, rounded
+        to 1 ms); each is built once and cached. The edge count is rounded up to an even
+        number (at least 4): triangles share the quadrilaterals' structure through padding
+        rows, which halves the structures a run needs (each costs ~0.1-0.2 s to build)."""
+        m = max(4, max_edges + max_edges % 2)
         key = (m, round(phase * 1000))
         if key not in self._structures:
             self._structures[key] = _Structure(self.robot, self.config, m, key[1] / 1000)
         return self._structures[key]
 
     def warm_up(self) -> None:
-        """Build the default structure now (takes a fraction of a second), not at the first solve."""
-        self.structure(self.config.max_set_edges)
+        """Build the structures of every phase in :attr:`phases` for every edge count up to
+        ``max_set_edges`` now (~0.1-0.2 s each; 10 with the defaults), so that no solve of a
+        run pays for one."""
+        for edges in range(4, max(4, self.config.max_set_edges) + 1, 2):
+            for phase in self.phases:
+                self.structure(edges, phase)
 
     def solve(
         self,

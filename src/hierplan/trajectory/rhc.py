@@ -182,6 +182,10 @@ class RecedingHorizonPlanner:
         self.config = config or RHCConfig()
         self.config.validate()
         self.ocp = FeasibleSetOCP(robot, self.config.ocp)
+        self._phases = max(1, round(self.config.ocp.piece_time / self.config.period))
+        self.ocp.phases = tuple(
+            k * self.config.ocp.piece_time / self._phases for k in range(self._phases)
+        )
         self.basis = self.ocp.basis
         self.sets: list[ConvexPolygon] = []
         self.waypoints: FloatArray = np.zeros((0, 2))
@@ -401,9 +405,8 @@ class RecedingHorizonPlanner:
         if self._epoch is None or traj is None:
             self._epoch = t
         dp = self.config.ocp.piece_time
-        nph = max(1, round(dp / self.config.period))
-        k = round(((t - self._epoch) % dp) / dp * nph) % nph
-        phase = k * dp / nph
+        k = round(((t - self._epoch) % dp) / dp * self._phases) % self._phases
+        phase = self.ocp.phases[k]
         basis = self.ocp.phase_basis(phase)
         cont: InitialState | None = None
         if traj is not None and self._stop is None and traj.start_time <= t <= traj.end_time:
