@@ -1,14 +1,18 @@
-"""ctypes wrapper of the C obstacle-polygon kernel in ``_native/polygons.c``.
+"""ctypes wrapper of the localiser's C kernels in ``_native/`` (one shared library).
 
-The kernel does for all of a frame's hulls at once what :mod:`hierplan.vision.obstacles` does
-in plain Python per hull (push the edges out, map to the floor, orient, half-planes): the
-Python path costs about 40 microseconds of interpreter overhead per obstacle on this machine,
-the kernel well under one. The Python path stays the reference and the fallback; the tests
-compare the two.
+- ``polygons.c``: for all of a frame's hulls at once what :mod:`hierplan.vision.obstacles`
+  does in plain Python per hull (push the edges out, map to the floor, orient, half-planes):
+  the Python path costs about 40 microseconds of interpreter overhead per obstacle on this
+  machine, the kernel well under one.
+- ``blobs.c``: the marker candidates of one colour (chroma signal, peaks, weighted centroids,
+  moments) and the frame's noise level, as :class:`hierplan.vision.robot.RobotDetector` does
+  with some ten OpenCV calls per candidate.
+
+The Python paths stay the reference and the fallback; the tests compare the two.
 
 The shared library is built on first use with the system C compiler (``cc -O2 -shared
--fPIC``) next to its source, written to a temporary name and renamed into place (so that
-processes starting together do not load a half-written file), and rebuilt when the source is
+-fPIC``) next to its sources, written to a temporary name and renamed into place (so that
+processes starting together do not load a half-written file), and rebuilt when a source is
 newer. No compiler, a failed build or a library that does not load: :func:`load` returns
 ``None`` and the detector uses Python.
 """
@@ -25,12 +29,21 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["ABI_VERSION", "LIBRARY_PATH", "SOURCE_PATH", "hulls_to_polygons", "load"]
+__all__ = [
+    "ABI_VERSION",
+    "LIBRARY_PATH",
+    "SOURCES",
+    "hulls_to_polygons",
+    "load",
+    "marker_blobs",
+    "noise_level",
+]
 
-#: The ABI version the kernel must report.
-ABI_VERSION = 1
-SOURCE_PATH = Path(__file__).resolve().parent / "_native" / "polygons.c"
-LIBRARY_PATH = SOURCE_PATH.with_name("libhpvision.so")
+#: The ABI version the library must report (bumped with every change of a signature).
+ABI_VERSION = 2
+_DIR = Path(__file__).resolve().parent / "_native"
+SOURCES = (_DIR / "polygons.c", _DIR / "blobs.c")
+LIBRARY_PATH = _DIR / "libhpvision.so"
 
 _lock = threading.Lock()
 _state: dict[str, ctypes.CDLL | None] = {}
@@ -39,14 +52,14 @@ _i32p = ctypes.POINTER(ctypes.c_int32)
 _f64p = ctypes.POINTER(ctypes.c_double)
 
 
-def _build(src: Path, lib: Path) -> bool:
+def _build(lib: Path) -> bool:
     cc = shutil.which("cc") or shutil.which("gcc")
     if cc is None:
         return False
     tmp = lib.with_name(f"{lib.name}.tmp{os.getpid()}")
     try:
         done = subprocess.run(
-            [cc, "-O2", "-shared", "-fPIC", "-o", str(tmp), str(src), "-lm"],
+            [cc, "-O3", "-shared", "-fPIC", "-o", str(tmp), *map(str, SOURCES), "-lm"],
             capture_output=True,
             timeout=60,
             check=False,
@@ -67,9 +80,12 @@ def load() -> ctypes.CDLL | None:
         if "lib" in _state:
             return _state["lib"]
         lib: ctypes.CDLL | None = None
-        src, path = SOURCE_PATH, LIBRARY_PATH
-        stale = not path.is_file() or (src.is_file() and src.stat().st_mtime > path.stat().st_mtime)
-        if stale and (not src.is_file() or not _build(src, path)):
+        path = LIBRARY_PATH
+        have_src = all(src.is_file() for src in SOURCES)
+        stale = not path.is_file() or (
+            have_src and max(src.stat().st_mtime for src in SOURCES) > path.stat().st_mtime
+        )
+        if stale and (not have_src or not _build(path)):
             pass  # no library, or one older than its source: the Python path
         else:
             try:
@@ -91,6 +107,21 @@ def load() -> ctypes.CDLL | None:
                         _f64p,
                         _f64p,
                     ]
+                    fb = cand.hp_marker_blobs
+                    fb.restype = ctypes.c_int32
+                    fb.argtypes = [
+                        ctypes.c_void_p,
+                        ctypes.c_int64,
+                        *[ctypes.c_int32] * 7,
+                        ctypes.c_void_p,
+                        ctypes.c_double,
+                        ctypes.c_double,
+                        ctypes.c_void_p,
+                        ctypes.c_void_p,
+                    ]
+                    fn2 = cand.hp_noise_level
+                    fn2.restype = ctypes.c_double
+                    fn2.argtypes = [ctypes.c_void_p, ctypes.c_int64, ctypes.c_int32, ctypes.c_int32]
                     lib = cand
             except (OSError, AttributeError):
                 lib = None
@@ -136,3 +167,50 @@ def hulls_to_polygons(
             out.append((xy[start : start + m], a[start : start + m], b[start : start + m], ar))
         start += c
     return out
+
+
+def marker_blobs(
+    lib: ctypes.CDLL,
+    sig: NDArray[np.uint8],
+    off: tuple[int, int],
+    min_chroma: int,
+    floor: int,
+    count: int,
+    h_addr: int,
+    det_h: float,
+    radius_m: float,
+    rows_addr: int,
+    out_addr: int,
+) -> int:
+    """Run ``hp_marker_blobs`` on the chroma signal ``sig`` (uint8, contiguous rows; cleared
+    where blobs were looked at) whose pixel (0, 0) is image pixel ``off``. The other arrays
+    by address (``ndarray.ctypes.data``, taken once by the caller: per call it costs more
+    than the kernel): ``h_addr`` the 3 x 3 float64 homography, ``rows_addr`` at least one
+    int32 per row of ``sig``, ``out_addr`` at least ``count`` x 9 float64. Returns the number
+    of blobs written."""
+    ht, w = sig.shape
+    return int(
+        lib.hp_marker_blobs(
+            sig.__array_interface__["data"][0],
+            sig.strides[0],
+            w,
+            ht,
+            off[0],
+            off[1],
+            min_chroma,
+            floor,
+            count,
+            h_addr,
+            det_h,
+            radius_m,
+            out_addr,
+            rows_addr,
+        )
+    )
+
+
+def noise_level(lib: ctypes.CDLL, image: NDArray[np.uint8]) -> float:
+    """``hp_noise_level`` of the BGR ``image`` (rows contiguous, pixels 3 bytes)."""
+    hh, ww = image.shape[:2]
+    addr = image.__array_interface__["data"][0]
+    return float(lib.hp_noise_level(addr, image.strides[0], ww, hh))

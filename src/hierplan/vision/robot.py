@@ -14,7 +14,7 @@ and front/rear candidates are paired by their world distance.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any, cast
 
@@ -22,6 +22,7 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
+from hierplan.vision import native as _native
 from hierplan.vision.calibration import Calibration
 from hierplan.vision.errors import VisionError
 from hierplan.vision.scene import BGR, MarkerSpec
@@ -131,6 +132,7 @@ class RobotDetector:
         spacing_tolerance: float = 0.25,
         area_range: tuple[float, float] = (0.45, 2.2),
         max_elongation: float = 1.8,
+        native: bool | None = None,
     ) -> None:
         if not 0 < floor_chroma < min_chroma <= 255:
             raise VisionError(
@@ -163,6 +165,17 @@ class RobotDetector:
             )
         self._hinv = [[float(c) for c in row] for row in calibration.H_inv]
         self._det_hinv = float(np.linalg.det(calibration.H_inv))
+        self._h = np.ascontiguousarray(calibration.H_inv, dtype=np.float64)
+        self._lib = None if native is False else _native.load()
+        if native and self._lib is None:
+            raise VisionError(
+                f"the native marker kernel {_native.LIBRARY_PATH.name} cannot be built or "
+                "loaded (no C compiler?); use native=None or False"
+            )
+        self._rows = np.empty(calibration.image_size[1], np.int32)
+        self._out = np.empty(9 * 3, np.float64)  # up to 3 blobs of 9 numbers
+        #: Addresses for the C kernel of the arrays above (kept alive by ``self``).
+        self._addr = (self._h.ctypes.data, self._rows.ctypes.data, self._out.ctypes.data)
         self.reason = ""
 
     def signal(self, image: ImageU8, bgr: BGR) -> ImageU8:
@@ -315,37 +328,76 @@ class RobotDetector:
     ) -> RobotPose | None:
         """The robot's pose in ``image`` (BGR uint8 of the calibration's size), or ``None``
         when no valid marker pair is visible (``self.reason`` then says why). ``channels``:
-        ``cv2.split(image)`` if the caller already has it. ``hint``: the robot's pixel
-        position in the previous frame; the search then starts in a window around it
-        (``track_radius`` m beyond the markers) and falls back to the whole frame."""
+        ``cv2.split(image)`` if the caller already has it (the Python path reads it; the C
+        kernel reads ``image``). ``hint``: the robot's pixel position in the previous frame;
+        the search then starts in a window around it (``track_radius`` m beyond the markers)
+        and falls back to the whole frame."""
+        h, w = image.shape[:2]
         ch = channels if channels is not None else cv2.split(image)
-        green = cast(ImageU8, ch[1])
         if hint is not None:
             u, v = hint
             half = math.ceil(
                 (self.markers.spacing / 2 + self.markers.diameter + self.track_radius)
                 * self._px_per_m_max
             )
-            h, w = image.shape[:2]
             u0, v0 = max(int(u) - half, 0), max(int(v) - half, 0)
             u1, v1 = min(int(u) + half + 1, w), min(int(v) + half + 1, h)
             if u1 - u0 > 4 and v1 - v0 > 4:
-                crop = [c[v0:v1, u0:u1] for c in ch]  # views: no copy
                 # One candidate per colour: if it is not the robot's, the whole frame is
                 # searched (with several candidates) anyway.
-                pose = self._detect(crop, green, (u0, v0), count=1)
+                pose = self._search(image, ch, (u0, v0, u1, v1), 1)
                 if pose is not None:
                     return pose
-        return self._detect(ch, green)
+        return self._search(image, ch, (0, 0, w, h), 3)
+
+    def _search(
+        self, image: ImageU8, ch: Channels, region: tuple[int, int, int, int], count: int
+    ) -> RobotPose | None:
+        """The pose from up to ``count`` candidates per colour in ``region`` (u0, v0, u1, v1)
+        of the frame ``image`` split into ``ch``."""
+        u0, v0, u1, v1 = region
+        crop = [c[v0:v1, u0:u1] for c in ch]  # views: no copy
+        sig_f = _chroma_signal(crop, *self._front)
+        sig_r = _chroma_signal(crop, *self._rear)
+        lib = self._lib
+        if lib is None:
+            fronts = self._candidates(sig_f, (u0, v0), count)
+            rears = self._candidates(sig_r, (u0, v0), count)
+        else:
+            fronts = self._native_blobs(lib, sig_f, (u0, v0), count)
+            rears = self._native_blobs(lib, sig_r, (u0, v0), count)
+        if lib is not None and image.strides[1:] == (3, 1):
+            return self._detect(fronts, rears, lambda: _native.noise_level(lib, image))
+        green = cast(ImageU8, ch[1])
+        return self._detect(fronts, rears, lambda: self.noise_level(green))
+
+    def _native_blobs(self, lib: Any, sig: ImageU8, off: tuple[int, int], count: int) -> list[Blob]:
+        """:meth:`_candidates` by the C kernel (the same blobs to rounding)."""
+        out = self._out
+        n = _native.marker_blobs(
+            lib,
+            sig,
+            off,
+            math.ceil(self.min_chroma),
+            self._floor_u8,
+            count,
+            self._addr[0],
+            self._det_hinv,
+            self.markers.diameter / 2.0,
+            self._addr[1],
+            self._addr[2],
+        )
+        rows = out[: 9 * n].tolist()
+        return [
+            Blob(r[0], r[1], (r[2], r[3], r[4]), r[5], (r[6], r[7], r[8]))
+            for r in (rows[9 * k : 9 * k + 9] for k in range(n))
+        ]
 
     def _detect(
-        self, ch: Channels, green: ImageU8, off: tuple[int, int] = (0, 0), count: int = 3
+        self, fronts: list[Blob], rears: list[Blob], noise: Callable[[], float]
     ) -> RobotPose | None:
-        """The pose from the split image ``ch`` (maybe a crop at ``off``) with up to ``count``
-        candidates per colour; ``green``: the whole frame's green channel, for the noise
-        level."""
-        fronts = self._candidates(_chroma_signal(ch, *self._front), off, count)
-        rears = self._candidates(_chroma_signal(ch, *self._rear), off, count)
+        """The pose from the candidate blobs of the two colours; ``noise()``: the frame's
+        pixel noise std (called only once a pair is accepted)."""
         if not fronts or not rears:
             missing = "front" if not fronts else "rear"
             self.reason = f"{missing} marker not in view"
@@ -376,7 +428,7 @@ class RobotDetector:
         # Propagate the centroid covariances: world = J * pixel for each disc; the midpoint
         # takes half of each, the heading d(theta)/d(front) = n = (-dy, dx) / d^2 = -d/d(rear).
         # (Plain float arithmetic: a handful of 2 x 2 products costs less than numpy calls.)
-        s2 = self.noise_level(green) ** 2
+        s2 = noise() ** 2
         fa, fb, fd = _sandwich(jf, f.cov, s2)
         ra, rb, rd = _sandwich(jr, r.cov, s2)
         n0, n1 = -dy / (dist * dist), dx / (dist * dist)

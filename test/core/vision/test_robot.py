@@ -223,6 +223,45 @@ def test_covariance_6x6_layout(world: World) -> None:
     assert found.covariance_6x6(unobserved=5.0)[14] == 5.0  # z's variance, index 6 * 2 + 2
 
 
+@pytest.mark.parametrize(
+    ("opts", "tilt"),
+    [
+        (RenderOptions(noise=2.0, blur=0.7), 0.0),
+        (RenderOptions(noise=6.0, blur=1.0, lighting=0.3), 0.25),
+    ],
+)
+def test_native_kernel_gives_the_python_pose(
+    world: World, opts: RenderOptions, tilt: float
+) -> None:
+    """The C marker kernel (built on first use; this machine has a compiler) and the
+    plain-Python reference find the same poses and covariances, whole frame and in a
+    tracking window, and the same misses (robot at the image edge, no robot)."""
+    cal = default_calibration(world.field_size, tilt=tilt)
+    render = Renderer(world, cal, opts)
+    rng = np.random.default_rng(4)
+    native = RobotDetector(cal, native=True)
+    python = RobotDetector(cal, native=False)
+    poses = [*free_poses(world, 40, seed=9), (0.02, 1.2, 0.0), None]
+    found = 0
+    for pose in poses:
+        img = render.render(pose, rng)
+        a, b = native.detect(img), python.detect(img)
+        assert (a is None) == (b is None)
+        assert native.reason == python.reason
+        if a is None or b is None:
+            continue
+        found += 1
+        assert (a.x, a.y, a.theta) == pytest.approx((b.x, b.y, b.theta), abs=1e-12)
+        np.testing.assert_allclose(a.covariance, b.covariance, rtol=1e-9)
+        hint = ((a.front_px[0] + a.rear_px[0]) / 2.0, (a.front_px[1] + a.rear_px[1]) / 2.0)
+        a2, b2 = native.detect(img, hint=hint), python.detect(img, hint=hint)
+        assert a2 is not None
+        assert b2 is not None
+        assert (a2.x, a2.y, a2.theta) == pytest.approx((b2.x, b2.y, b2.theta), abs=1e-12)
+        np.testing.assert_allclose(a2.covariance, b2.covariance, rtol=1e-9)
+    assert found >= 40
+
+
 def test_bigger_markers_work_too(world: World) -> None:
     markers = MarkerSpec(
         front_bgr=(0, 220, 220), rear_bgr=(200, 0, 200), diameter=0.08, spacing=0.1

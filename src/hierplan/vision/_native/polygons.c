@@ -9,7 +9,7 @@
 #include <math.h>
 #include <stdint.h>
 
-#define HP_VISION_ABI 1
+#define HP_VISION_ABI 2
 
 int hp_vision_abi(void) { return HP_VISION_ABI; }
 
