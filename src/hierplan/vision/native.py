@@ -25,6 +25,7 @@ import shutil
 import subprocess
 import threading
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -48,8 +49,10 @@ LIBRARY_PATH = _DIR / "libhpvision.so"
 _lock = threading.Lock()
 _state: dict[str, ctypes.CDLL | None] = {}
 
-_i32p = ctypes.POINTER(ctypes.c_int32)
-_f64p = ctypes.POINTER(ctypes.c_double)
+
+def _addr(a: NDArray[Any]) -> int:
+    """The data address of a contiguous array (cheaper than ``ndarray.ctypes``)."""
+    return int(a.__array_interface__["data"][0])
 
 
 def _build(lib: Path) -> bool:
@@ -95,17 +98,11 @@ def load() -> ctypes.CDLL | None:
                     fn = cand.hp_hulls_to_polygons
                     fn.restype = None
                     fn.argtypes = [
-                        _i32p,
-                        _i32p,
+                        ctypes.c_void_p,
+                        ctypes.c_void_p,
                         ctypes.c_int32,
                         ctypes.c_double,
-                        _f64p,
-                        _f64p,
-                        _f64p,
-                        _f64p,
-                        _i32p,
-                        _f64p,
-                        _f64p,
+                        *[ctypes.c_void_p] * 7,
                     ]
                     fb = cand.hp_marker_blobs
                     fb.restype = ctypes.c_int32
@@ -148,17 +145,17 @@ def hulls_to_polygons(
     area = np.empty(len(outlines))
     scratch = np.empty(4 * total)
     lib.hp_hulls_to_polygons(
-        pts.ctypes.data_as(_i32p),
-        counts.ctypes.data_as(_i32p),
+        _addr(pts),
+        _addr(counts),
         len(outlines),
         float(offset_px),
-        h.ctypes.data_as(_f64p),
-        xy.ctypes.data_as(_f64p),
-        a.ctypes.data_as(_f64p),
-        b.ctypes.data_as(_f64p),
-        n_out.ctypes.data_as(_i32p),
-        area.ctypes.data_as(_f64p),
-        scratch.ctypes.data_as(_f64p),
+        _addr(h),
+        _addr(xy),
+        _addr(a),
+        _addr(b),
+        _addr(n_out),
+        _addr(area),
+        _addr(scratch),
     )
     out = []
     start = 0
@@ -191,7 +188,7 @@ def marker_blobs(
     ht, w = sig.shape
     return int(
         lib.hp_marker_blobs(
-            sig.__array_interface__["data"][0],
+            _addr(sig),
             sig.strides[0],
             w,
             ht,
@@ -212,5 +209,4 @@ def marker_blobs(
 def noise_level(lib: ctypes.CDLL, image: NDArray[np.uint8]) -> float:
     """``hp_noise_level`` of the BGR ``image`` (rows contiguous, pixels 3 bytes)."""
     hh, ww = image.shape[:2]
-    addr = image.__array_interface__["data"][0]
-    return float(lib.hp_noise_level(addr, image.strides[0], ww, hh))
+    return float(lib.hp_noise_level(_addr(image), image.strides[0], ww, hh))
