@@ -94,7 +94,7 @@ def test_known_scenario_reaches_the_goal(graph: Graph) -> None:
 
 @pytest.mark.xfail(
     reason=(
-        "not yet reliable (failed 7 of 10 runs here while the mid-level solver was being changed "
+        "not yet reliable (failed 7 of 11 runs here while the mid-level solver was being changed "
         "and the machine was loaded): after a stop near a 0.4 m passage's wall the "
         "non-reversing robot can face a set boundary a few cm ahead, and every solve from "
         "there fails certification; see the README's closed-loop notes"
