@@ -80,6 +80,14 @@ else
   step "native planning kernels up to date"
 fi
 
+CURRENT="vision-native"
+# hierplan.vision's kernels build themselves on first use (hierplan/vision/native.py, the one
+# place that knows their flags); building them here means no node or test compiles at start-up,
+# and a broken compiler fails set-up loudly instead of silently falling back to Python.
+step "vision kernels"
+"$VENV/bin/python" -c 'import sys; from hierplan.vision import native; sys.exit(native.load() is None)' \
+  || fail "hierplan.vision native kernels did not build or load (cc -O3 -shared over src/hierplan/vision/_native/*.c)"
+
 CURRENT="cmake-paths"
 PYINC="$("$VENV/bin/python" -c 'import sysconfig; print(sysconfig.get_paths()["include"])')"
 NPINC="$("$VENV/bin/python" -c 'import numpy; print(numpy.get_include())')"
