@@ -1,13 +1,21 @@
 """ctypes wrapper of the native (C) kernels of the planner in ``_native/planning.c``.
 
-:func:`inflated_sets` runs :func:`hierplan.planning.feasible.feasible_sets_inflated`'s
-construction in C, decision for decision (same splits, same nearest-first cuts, same halving of
-thin strips, same overlap check); numpy's per-call overhead on arrays of a dozen vertices made
-the Python version cost ~15 ms on the paper's map.
+Each kernel does what a numpy/shapely or pure-Python routine of the planner does, decision for
+decision; on the paper's map those routines' cost was nearly all per-call overhead on arrays of
+a dozen vertices (the inflated sets took ~15-20 ms):
+
+- :func:`inflated_sets`: :func:`~hierplan.planning.feasible.feasible_sets_inflated` (same
+  splits, same nearest-first cuts, same halving of thin strips, same overlap check);
+- :func:`search_funnel`: :func:`~hierplan.planning.search.search_funnel`'s search and funnel;
+- :func:`grow`: :func:`~hierplan.planning.cspace.grow_obstacles`'s Minkowski edge merge;
+- :func:`touching_pairs`: a conservative separating-axis overlap test, for the C-space's
+  no-overlay path; :func:`min_distance`: the collision pre-check;
+- :func:`locate` and :func:`triangle_arrays`: :class:`~hierplan.planning.triangulation.
+  Triangulation`'s point location and the arrays built from Triangle's output.
 
 The shared library ``_native/libplanning.so`` is built by ``scripts/setup.sh`` (``cc -O2``,
-ISO C99). :func:`available` says whether it loads; callers fall back to the Python version when
-it does not.
+ISO C99, so no floating-point contraction). :func:`available` says whether it loads (checked
+once per process); callers fall back to the Python versions when it does not.
 """
 
 from __future__ import annotations
@@ -363,11 +371,11 @@ def triangle_arrays(
     NDArray[np.intp], NDArray[np.intp], NDArray[np.int32], FloatArray, FloatArray, FloatArray
 ]:
     """Triangle's output as a triangulation's arrays: (triangles, neighbours across edge k,
-    the same as int32, areas, centroids, (T, 3, 2) corners); None-free, but raises when a
-    triangle is clockwise or of area at most ``min_area`` (the caller takes the general path).
+    the same as int32, areas, centroids, (T, 3, 2) corners).
 
     Raises:
-        PlanningError: such a triangle exists.
+        PlanningError: a triangle is clockwise or of area at most ``min_area`` (the caller
+            then takes the general path).
     """
     lib = load_library()
     pts = np.ascontiguousarray(points, dtype=np.float64)
