@@ -35,8 +35,11 @@ the turn rate ``c / v^2`` defined everywhere on the horizon, with no singularity
 heading including one facing away from the goal (the robot then turns on an arc). Stopping is not
 done by the OCP but by the controlled stop of :mod:`hierplan.trajectory.rhc`.
 
-The NLP is built once per structure (spline, collocation, the padded number of set edges) as a
-CasADi ``nlpsol`` Function and called with parameters, warm-started from a guess.
+The NLP is built once per structure (spline, collocation, the padded number of set edges) as
+CasADi ``nlpsol`` Functions and called with parameters, warm-started from a guess: by default
+CasADi's SQP (``sqpmethod``, BFGS, qpOASES) on a preconditioned copy of the problem, with IPOPT
+as the fallback of every solve that does not end certified; ``solver="ipopt"`` uses IPOPT
+alone. See :func:`_build` for the measured reasons.
 """
 
 from __future__ import annotations

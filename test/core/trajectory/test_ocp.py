@@ -8,6 +8,7 @@ import math
 import numpy as np
 import pytest
 
+from hierplan.geometry import ConvexPolygon
 from hierplan.trajectory import (
     SOLVERS,
     FeasibleSetOCP,
@@ -142,3 +143,22 @@ def test_a_failed_sqp_solve_falls_back_to_ipopt() -> None:
     assert res.ok, res.status
     assert res.trajectory is not None
     _dense_check(res.trajectory, [L_SETS[0]] * ocp.basis.pieces)
+
+
+def test_structures_are_shared_by_edge_count_buckets_and_cover_the_rhc_phases() -> None:
+    from hierplan.trajectory import RecedingHorizonPlanner, RHCConfig
+
+    planner = RecedingHorizonPlanner(ROBOT, RHCConfig(period=0.1))
+    ocp = planner.ocp
+    np.testing.assert_allclose(ocp.phases, [0.0, 0.1, 0.2, 0.3, 0.4])
+    # Triangles use the quadrilaterals' structure (padding rows), pentagons the hexagons'.
+    assert ocp.structure(3, 0.2) is ocp.structure(4, 0.2)
+    assert ocp.structure(5, 0.0) is ocp.structure(6, 0.0)
+    assert ocp.structure(4, 0.0) is not ocp.structure(6, 0.0)
+    # A triangle set is solved correctly through the padded structure.
+    tri = ConvexPolygon.from_vertices([[0.0, 0.0], [2.0, 0.0], [0.0, 2.0]])
+    guess = rollout_guess(ocp.basis, ROBOT, (0.3, 0.3, 0.0), [(1.0, 0.5)])
+    res = ocp.solve(InitialState(0.3, 0.3, 0.0), (1.0, 0.5), [tri] * ocp.basis.pieces, guess)
+    assert res.ok, res.status
+    assert res.trajectory is not None
+    _dense_check(res.trajectory, [tri] * ocp.basis.pieces)
