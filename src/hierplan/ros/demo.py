@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 import threading
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -62,6 +63,10 @@ class DemoMonitor:
         self.statuses: dict[str, NodeStatus] = {}
         self.goal_reached_by: str | None = None
         self.collision: str | None = None
+        #: Local monotonic time of the rhc_planner's first OK status (its first certified
+        #: trajectory): the graph is engaged. Until then it is starting up (imports, DDS
+        #: discovery, the solver warm-up), which on a loaded machine can take many seconds.
+        self.engaged_at: float | None = None
         self.poses = 0
         self._t0: float | None = None
         self._t0_from_clock = False
@@ -121,6 +126,8 @@ class DemoMonitor:
             self.statuses[node] = NodeStatus(
                 self._secs(msg.header.stamp), int(msg.code), str(msg.message)
             )
+            if int(msg.code) == 0 and node.endswith("rhc_planner") and self.engaged_at is None:
+                self.engaged_at = time.monotonic()
             if int(msg.code) == GOAL_REACHED and node.endswith("rhc_planner"):
                 self.goal_reached_by = self.goal_reached_by or node
             if int(msg.code) == COLLISION:

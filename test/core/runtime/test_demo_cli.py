@@ -14,6 +14,8 @@ def test_demo_rejects_bad_arguments(tmp_path: Path, capsys: pytest.CaptureFixtur
     assert "--timeout must be > 0" in capsys.readouterr().err
     assert main(["demo", "--stall", "-1", "--out", str(tmp_path)]) == 2
     assert "--stall must be >= 0" in capsys.readouterr().err
+    assert main(["demo", "--startup-timeout", "0", "--out", str(tmp_path)]) == 2
+    assert "--startup-timeout must be > 0" in capsys.readouterr().err
     assert main(["demo", str(tmp_path / "nowhere.yaml"), "--out", str(tmp_path)]) == 2
     assert "invalid world" in capsys.readouterr().err
     assert main(["demo", "--time-scale", "1000", "--out", str(tmp_path)]) == 2

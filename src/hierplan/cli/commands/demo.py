@@ -64,6 +64,14 @@ def register(sub: Any) -> None:
         "(default 45; 0: never)",
     )
     p.add_argument(
+        "--startup-timeout",
+        type=float,
+        default=180.0,
+        metavar="S",
+        help="give up when rhc_planner has not produced its first trajectory after S wall "
+        "seconds (default 180); --stall counts only from that first trajectory",
+    )
+    p.add_argument(
         "--image-rate",
         type=float,
         default=5.0,
@@ -115,6 +123,12 @@ def run(args: argparse.Namespace) -> int:
     """Run the demo; see the module docstring."""
     if not args.timeout > 0:
         print(f"hierplan demo: --timeout must be > 0, got {args.timeout}", file=sys.stderr)
+        return EXIT_INVALID
+    if not args.startup_timeout > 0:
+        print(
+            f"hierplan demo: --startup-timeout must be > 0, got {args.startup_timeout}",
+            file=sys.stderr,
+        )
         return EXIT_INVALID
     if not args.stall >= 0:
         print(f"hierplan demo: --stall must be >= 0, got {args.stall}", file=sys.stderr)
@@ -183,6 +197,16 @@ def run(args: argparse.Namespace) -> int:
                 if elapsed > args.timeout:
                     outcome = f"timeout after {args.timeout:g} s"
                     break
+                if mon.engaged_at is None:
+                    # Starting up: no stall clock yet (on a loaded machine imports, discovery
+                    # and the solver warm-up take a while), only the start-up limit.
+                    if elapsed > args.startup_timeout:
+                        outcome = (
+                            f"not ready: no trajectory from rhc_planner after "
+                            f"{args.startup_timeout:g} s ({_blame(mon)})"
+                        )
+                        break
+                    best = (float("inf"), time.monotonic())
                 d_now = mon.distance_to_goal()
                 if d_now is not None and d_now < best[0] - 0.02:
                     best = (d_now, time.monotonic())
