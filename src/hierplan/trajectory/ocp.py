@@ -220,6 +220,7 @@ class _Structure:
         basis = cfg.basis(phase)
         self.basis = basis
         self.m = m
+        self.phase = phase
         n, N = basis.n_control, basis.pieces
         umax, umin, L = robot.max_wheel_speed, robot.min_wheel_speed, robot.wheel_separation
         marg = cfg.wheel_margin_fraction * umax
@@ -443,7 +444,23 @@ class FeasibleSetOCP:
         run pays for one."""
         for edges in range(4, max(4, self.config.max_set_edges) + 1, 2):
             for phase in self.phases:
-                self.structure(edges, phase)
+                self._prime(self.structure(edges, phase))
+
+    def _prime(self, st: _Structure) -> None:
+        """Call each solver of ``st`` once on a trivial problem (straight ahead at half speed,
+        no sets): CasADi and the solvers allocate their working memory at the first call,
+        which cost 10-30 ms -- a step's whole budget -- when it happened during a run."""
+        t = np.linspace(0.0, st.basis.horizon, 4 * st.n)
+        guess = st.basis.fit(t, np.column_stack([0.5 * st.umax * t, np.zeros_like(t)]))
+        free = ConvexPolygon.from_vertices([[-1.0, -1.0], [2.0, -1.0], [2.0, 1.0], [-1.0, 1.0]])
+        state = InitialState(0.0, 0.0, 0.0)
+        target = guess[-1]
+        sets = [free] * st.N
+        for warm in (False, True):
+            self.solve(state, target, sets, guess, warm=warm, phase=st.phase)
+        if self.config.solver != "ipopt":  # the SQP's fallback
+            self.solve(state, target, sets, guess, phase=st.phase, backend="ipopt")
+        self._duals.clear()  # the trivial problem's multipliers are no start for a real one
 
     def solve(
         self,
@@ -454,6 +471,7 @@ class FeasibleSetOCP:
         start_time: float = 0.0,
         warm: bool = False,
         phase: float = 0.0,
+        backend: str | None = None,
     ) -> OCPResult:
         """Solve from ``state`` towards ``target`` (m) with piece ``j`` inside ``piece_sets[j]``.
 
@@ -464,9 +482,15 @@ class FeasibleSetOCP:
         The result is ``ok`` only when the solver converged and :func:`certify` accepts the
         trajectory on a dense grid. Solver failure is reported in the result, never raised.
 
+        ``backend="ipopt"`` forces IPOPT (cold options) for this solve whatever
+        ``config.solver`` says; ``None`` follows the configuration.
+
         Raises:
-            PlanInputError: NaN in the state, target or guess; wrong number of sets.
+            PlanInputError: NaN in the state, target or guess; wrong number of sets; an unknown
+                ``backend``.
         """
+        if backend not in (None, *SOLVERS):
+            raise PlanInputError(f"backend must be one of {', '.join(SOLVERS)}, got {backend!r}")
         state.validate()
         cfg = self.config
         st = self.structure(max(len(s.b) for s in piece_sets), phase) if piece_sets else None
@@ -540,9 +564,10 @@ class FeasibleSetOCP:
             "lbx": lbx,
             "ubx": ubx,
         }
-        fast = cfg.solver != "ipopt" and (warm or cfg.fast_cold)
-        solver = st.warm_solver if warm or fast else st.solver
-        if warm:
+        forced = backend == "ipopt" and cfg.solver != "ipopt"
+        fast = not forced and cfg.solver != "ipopt" and (warm or cfg.fast_cold)
+        solver = st.solver if forced else (st.warm_solver if warm or fast else st.solver)
+        if warm and not forced:
             # The phases of one edge count share the constraint layout: the multipliers of the
             # previous step (whatever its phase) are the best start.
             duals = self._duals.get((st.m, fast))
