@@ -14,7 +14,9 @@ The planner is picked by ``mode`` from :mod:`hierplan.planning.registry` (``know
 when :mod:`hierplan.grid` registers it). It replans when the obstacles or the goal change, when
 the robot leaves the corridor (the union of the sets, with ``corridor_tolerance``), and, in
 ``unknown`` mode, when the planner says new map data needs it -- never just because a pose
-arrived. Bad input (a malformed polygon, NaN, a goal in an obstacle, a wrong frame) is reported
+arrived -- and when a follower asks on ``replan_request`` (hierplan_msgs/PlannerStatus, COMMAND
+QoS: the rhc_planner, when every solve fails with the robot stopped; at most once per
+``min_replan_interval``). Bad input (a malformed polygon, NaN, a goal in an obstacle, a wrong frame) is reported
 on ``planner_status`` and the last valid plan stays published. When a valid request has no path,
 an empty FeasibleSetArray with status UNREACHABLE replaces the plan, so nobody follows a corridor
 that may cross the new obstacles.
@@ -56,7 +58,7 @@ from hierplan.planning import (
 )
 from hierplan.ros.convert import msg_to_polygon, polygon_to_msg, pose_stamped, pose_to_xytheta
 from hierplan.ros.node import StatusPublisher, run_node
-from hierplan.ros.qos import LATCHED, POSE
+from hierplan.ros.qos import COMMAND, LATCHED, POSE
 from hierplan.world import Robot, load_world
 from hierplan_msgs.msg import FeasibleSetArray, ObstacleArray, PlannerStatus
 
@@ -201,6 +203,9 @@ class GlobalPlannerNode(Node):
         )
         self.create_subscription(
             PoseStamped, "goal_pose", self._on_goal, LATCHED, callback_group=group
+        )
+        self.create_subscription(
+            PlannerStatus, "replan_request", self._on_replan_request, COMMAND, callback_group=group
         )
         self.create_timer(0.2, self._apply_pending_params, callback_group=group)
         self.create_timer(2.0, self._status.republish, callback_group=group)
@@ -357,6 +362,24 @@ class GlobalPlannerNode(Node):
             request = self._request()
             if request is not None and callable(needs) and needs(request):
                 self._replan("the planner asked to replan (new map data)")
+
+    def _on_replan_request(self, msg: PlannerStatus) -> None:
+        """A follower (the rhc_planner) cannot follow the current plan: replan from the latest
+        pose, at most once per ``min_replan_interval``.
+
+        Why: the pose-driven triggers (the corridor, the unknown planner's new cell or new map
+        data) never fire for a robot that stands still inside its sets, yet a stopped
+        non-reversing robot facing a set's edge cannot move on with the plan it has; a plan
+        built from where it stands can. The request's node and message go into the status
+        of the plan it produced, so the trail reads: rhc_planner stuck (why) -> plan N.
+        """
+        with self._lock:
+            now = self.get_clock().now().nanoseconds * 1e-9
+            who = msg.node or "a follower"
+            if now - self._last_replan < float(self._param("min_replan_interval")):
+                self.get_logger().info(f"replan request from {who} within min_replan_interval")
+                return
+            self._replan(f"{who} asked: {msg.message}")
 
     # ----- planning -----------------------------------------------------------------------
     def _request(self) -> PlanRequest | None:

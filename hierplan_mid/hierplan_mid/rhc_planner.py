@@ -29,6 +29,7 @@ from __future__ import annotations
 import math
 import threading
 import time
+from dataclasses import dataclass
 from typing import Any
 
 from builtin_interfaces.msg import Time
@@ -43,6 +44,7 @@ from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.node import Node
 
 from hierplan.errors import HierplanError
+from hierplan.geometry import ConvexPolygon
 from hierplan.ros.convert import msg_to_polygon, pose_to_xytheta, stamp_to_seconds
 from hierplan.ros.node import StatusPublisher, run_node
 from hierplan.ros.qos import COMMAND, LATCHED, POSE, TRAJECTORY
@@ -82,6 +84,19 @@ _RANGES: dict[str, tuple[float, float, float, str]] = {
         1.0,
         "drop waypoints within this distance of the line through their neighbours (a grid "
         "path's cell centres along a straight run), m; 0 keeps them all",
+    ),
+    "stuck_time": (
+        1.5,
+        0.0,
+        30.0,
+        "stopped with every solve failing for this long: recover (pivot inside the current set, "
+        "ask global_planner to replan), s; 0 never",
+    ),
+    "pivot_speed": (
+        0.06,
+        0.005,
+        2.0,
+        "rim speed of the moving wheel in a recovery pivot (capped at max_wheel_speed), m/s",
     ),
     "waypoint_lookahead": (
         0.0,
@@ -141,6 +156,102 @@ def _douglas_peucker(pts: list[tuple[float, float]], tol: float) -> list[tuple[f
     left = _douglas_peucker(pts[: index + 1], tol)
     return left[:-1] + _douglas_peucker(pts[index:], tol)
 
+
+@dataclass(frozen=True)
+class Pivot:
+    """A recovery pivot about one stopped wheel (see :func:`plan_pivot`).
+
+    ``direction`` is +1 (counter-clockwise: the left wheel stands, the right one drives) or -1
+    (clockwise: the right wheel stands); ``angle`` is the heading change to make, rad (> 0);
+    ``checked`` the heading change up to which the swept centre was checked inside ``set_index``.
+    """
+
+    direction: int
+    angle: float
+    checked: float
+    set_index: int
+
+    def wheels(self, speed: float) -> tuple[float, float]:
+        """(left, right) rim speeds of this pivot with the moving wheel at ``speed``."""
+        return (0.0, speed) if self.direction > 0 else (speed, 0.0)
+
+
+def pivot_centre(
+    pose: tuple[float, float, float], wheel_separation: float, direction: int, angle: float
+) -> tuple[float, float]:
+    """The robot centre after pivoting by ``angle`` (rad, >= 0) about the stopped wheel on the
+    ``direction`` side (+1: left wheel, turning counter-clockwise; -1: right, clockwise)."""
+    x, y, th = pose
+    h = 0.5 * wheel_separation
+    # The stopped wheel sits h to the left (direction +1) or right (-1) of the centre; the
+    # centre circles it at radius h, starting along the heading.
+    wx, wy = x - direction * h * math.sin(th), y + direction * h * math.cos(th)
+    a = direction * angle
+    c, s = math.cos(a), math.sin(a)
+    rx, ry = x - wx, y - wy
+    return wx + c * rx - s * ry, wy + s * rx + c * ry
+
+
+def plan_pivot(
+    pose: tuple[float, float, float],
+    sets: list[ConvexPolygon],
+    wheel_separation: float,
+    desired_heading: float,
+    margin: float,
+    overshoot: float = math.radians(10.0),
+    min_angle: float = math.radians(10.0),
+    max_angle: float = math.radians(120.0),
+    step: float = math.radians(1.0),
+) -> Pivot | None:
+    """A pivot about one stopped wheel that stays inside the feasible set holding the robot.
+
+    Why: the robot cannot reverse (wheel speeds >= 0), and its tightest turn is a pivot about
+    one stopped wheel, the centre on a circle of radius L/2 starting along the heading. Stopped
+    a few centimetres in front of a set's edge, no trajectory the OCP can certify leaves that
+    spot (every one would need to turn on the spot), so every solve fails for ever. A pivot is
+    the one motion that turns it within the wheel limits (0 and a forward speed). Each feasible
+    set is convex and lies in the free configuration space (the obstacles grown by the robot
+    radius), so a centre that stays inside a set, ``margin`` from its edges, keeps the disc off
+    the obstacles: the swept centre is sampled every ``step`` (the chord of a 1-degree step on
+    a 7 cm circle leaves it by 0.01 mm) up to the turn plus ``overshoot`` (pose latency).
+
+    The side is the one turning towards ``desired_heading`` (the next waypoint) when that side
+    has room for at least ``min_angle``; else the other side. The turn is the heading error
+    towards ``desired_heading`` (at least ``min_angle``, at most ``max_angle``), cut to the
+    room checked. ``None`` when neither side has room (then only a new plan can help).
+    """
+    x, y, th = pose
+    p = (x, y)
+    holding = [k for k, s in enumerate(sets) if s.margin(p) >= 0.0]
+    if not holding:
+        return None
+    k = max(holding, key=lambda i: sets[i].margin(p))
+    poly = sets[k]
+    err = math.atan2(math.sin(desired_heading - th), math.cos(desired_heading - th))
+    best: Pivot | None = None
+    preferred = 1 if err >= 0 else -1
+    for direction in (preferred, -preferred):
+        room = 0.0
+        a = step
+        while a <= max_angle + overshoot + 1e-12:
+            if poly.margin(pivot_centre(pose, wheel_separation, direction, a)) < margin:
+                break
+            room = a
+            a += step
+        usable = room - overshoot
+        if usable < min_angle:
+            continue
+        want = abs(err) if direction == preferred else math.pi / 4.0
+        angle = min(max(want, min_angle), max_angle, usable)
+        best = Pivot(direction=direction, angle=angle, checked=room, set_index=k)
+        break
+    return best
+
+
+#: Least distance (m) the centre keeps from the set's edge during a recovery pivot, on the
+#: plan and as measured (localisation noise is about a millimetre; the sets already carry the
+#: safety margin on the robot radius).
+_PIVOT_MARGIN = 0.005
 
 _STRUCTURAL = {"horizon", "max_wheel_speed", "min_wheel_speed", "wheel_separation", "solver"}
 
@@ -224,6 +335,12 @@ class RhcPlannerNode(Node):
         self._cmd_timer = self.create_timer(
             1.0 / self._p("command_rate"), self._on_command, callback_group=self._cmd_group
         )
+        # Recovery (see _check_stuck): since when every solve failed with the wheels stopped,
+        # and the pivot in progress: (pivot, start pose, start time, speed, time limit).
+        self._last_wheels = (0.0, 0.0)
+        self._stuck_since: float | None = None
+        self._recovery: tuple[Pivot, tuple[float, float, float], float, float, float] | None = None
+        self._replan_pub = self.create_publisher(PlannerStatus, "replan_request", COMMAND)
         self._halted_reason: tuple[int, str] | None = (PlannerStatus.NO_PLAN, "no plan yet")
         self.status.set(PlannerStatus.NO_PLAN, "waiting for feasible_sets")
 
@@ -357,6 +474,12 @@ class RhcPlannerNode(Node):
     def _solve(self) -> None:
         now = self._now()
         self._last_solve = now
+        if self._recovery is not None:
+            # A pivot is running (the command timer drives and ends it): no solve from a
+            # turning robot; the next solve starts from rest where the pivot ended.
+            with self._lock:
+                self._solved_seq = self._pose_seq
+            return
         with self._lock:
             pose, pose_time, plan = self._pose, self._pose_time, self._plan
             stamp, stamp_msg = self._pose_stamp, self._pose_stamp_msg
@@ -418,6 +541,11 @@ class RhcPlannerNode(Node):
             # the pose's stamp) instead of waiting for the next command tick.
             self._traj_stamp = stamp_msg
             self._on_command()
+        if rep.state in (PlannerState.FALLBACK, PlannerState.STOPPING):
+            if self._check_stuck(now, pose, planner, rep.message):
+                return
+        else:
+            self._stuck_since = None
         if rep.state is PlannerState.GOAL_REACHED:
             self.status.set(PlannerStatus.GOAL_REACHED, rep.message)
         elif rep.state in (PlannerState.FALLBACK, PlannerState.STOPPING):
@@ -446,12 +574,125 @@ class RhcPlannerNode(Node):
         out.solve_time = rep.solve_ms * 1e-3
         self._traj_pub.publish(out)
 
+    # -- recovery from a dead end (every solve failing while stopped) -------------------------
+
+    def _check_stuck(
+        self,
+        now: float,
+        pose: tuple[float, float, float],
+        planner: RecedingHorizonPlanner,
+        why: str,
+    ) -> bool:
+        """After a failed solve: recover when the wheels have been stopped and every solve has
+        failed for ``stuck_time``. True when a recovery began (the caller reports nothing more).
+
+        Why: a non-reversing robot stopped just in front of a feasible set's edge (after any
+        stop next to a passage wall) has no certifiable trajectory, so without a change every
+        later solve fails the same way, and the global planner, which replans when the robot
+        changes cells or leaves the corridor, sees no reason to replan. So this node (1) says
+        so on ``planner_status`` (SOLVER_FAILED, with the reason and what it does about it),
+        (2) asks the global planner for a new plan on ``replan_request`` (the plan then starts
+        where the robot stands), and (3) turns the robot on the spot where it can: a pivot
+        about one stopped wheel (wheels 0 and ``pivot_speed``, inside the limits) checked to
+        keep the centre inside the feasible set holding it (:func:`plan_pivot`), so the
+        recovery never leaves the certified sets. The next solve starts from rest, facing
+        into the set; should it fail again, the same happens ``stuck_time`` later.
+        """
+        limit = float(self._p("stuck_time"))
+        if limit <= 0.0 or self._last_wheels != (0.0, 0.0):
+            self._stuck_since = None
+            return False
+        if self._stuck_since is None:
+            self._stuck_since = now
+            return False
+        if now - self._stuck_since < limit:
+            return False
+        self._stuck_since = None
+        robot = planner.robot
+        x, y, th = pose
+        wp = planner.waypoints[min(planner.waypoint_index, len(planner.waypoints) - 1)]
+        heading = math.atan2(float(wp[1]) - y, float(wp[0]) - x)
+        pivot = None
+        if robot.min_wheel_speed <= 0.0:
+            pivot = plan_pivot(
+                pose, planner.sets, robot.wheel_separation, heading, margin=_PIVOT_MARGIN
+            )
+        where = f"stopped at ({x:.3f}, {y:.3f}) heading {math.degrees(th):.0f} deg"
+        if pivot is None:
+            action = "no room to pivot inside the set holding the robot"
+        else:
+            side = "counter-clockwise about the left" if pivot.direction > 0 else (
+                "clockwise about the right"
+            )  # fmt: skip
+            action = f"pivoting {math.degrees(pivot.angle):.0f} deg {side} wheel"
+        reason = f"stuck: {why} for {limit:.1f} s, {where}; {action}; asked for a new plan"
+        request = PlannerStatus()
+        request.header.stamp = self.get_clock().now().to_msg()
+        request.node = self.get_fully_qualified_name()
+        request.code = PlannerStatus.SOLVER_FAILED
+        request.message = reason
+        self._replan_pub.publish(request)
+        self.status.set(PlannerStatus.SOLVER_FAILED, reason)
+        if pivot is None:
+            return True
+        speed = min(float(self._p("pivot_speed")), robot.max_wheel_speed)
+        # The heading turns at speed / L; allow twice the nominal time (wheel dynamics).
+        duration = 2.0 * pivot.angle * robot.wheel_separation / speed + 0.5
+        planner.halt()
+        self._recovery = (pivot, pose, now, speed, duration)
+        return True
+
+    def _recovery_command(self, now: float) -> tuple[float, float] | None:
+        """The wheels of the pivot in progress, or ``None`` when it ended (then the next solve
+        starts from rest). It ends when the measured heading turned by the planned angle, when
+        the measured centre comes within the safety margin of the set's edge, at its time limit
+        or on a stale pose -- always with the wheels stopped."""
+        rec = self._recovery
+        if rec is None:
+            return None
+        pivot, start, t0, speed, duration = rec
+        with self._lock:
+            pose, pose_time = self._pose, self._pose_time
+        planner = self._planner
+        stale = pose_time is None or now - pose_time > self._p("pose_timeout")
+        end = ""
+        if pose is None or stale or planner is None:
+            end = "no fresh pose"
+        else:
+            turned = pivot.direction * math.atan2(
+                math.sin(pose[2] - start[2]), math.cos(pose[2] - start[2])
+            )
+            inside = (
+                planner.sets[pivot.set_index].margin(pose[:2])
+                if pivot.set_index < len(planner.sets)
+                else -1.0
+            )
+            if turned >= pivot.angle:
+                end = f"turned {math.degrees(turned):.0f} deg"
+            elif inside < _PIVOT_MARGIN:
+                end = f"centre {inside:.3f} m from the set's edge"
+            elif now - t0 > duration:
+                end = f"time limit, turned {math.degrees(turned):.0f} deg"
+        if not end:
+            return pivot.wheels(speed)
+        self._recovery = None
+        self._stuck_since = None
+        if planner is not None:
+            planner.halt()
+        self.status.set(PlannerStatus.SOLVER_FAILED, f"recovery pivot ended: {end}; replanning")
+        return None
+
     # -- wheel commands (command_rate Hz) ------------------------------------------------------
 
     def _on_command(self) -> None:
         now = self._now()
         ul, ur = 0.0, 0.0
         stamp: Time | None = None
+        if self._recovery is not None:
+            wheels = self._recovery_command(now)
+            if wheels is not None:
+                self.publish_wheels(*wheels)
+                return
         planner = self._planner
         with self._lock:
             pose_time = self._pose_time
@@ -520,6 +761,7 @@ class RhcPlannerNode(Node):
         msg.header.stamp = stamp if stamp is not None else self.get_clock().now().to_msg()
         msg.header.frame_id = "base_link"
         msg.left, msg.right = float(left), float(right)
+        self._last_wheels = (msg.left, msg.right)
         self._cmd_pub.publish(msg)
 
     def on_shutdown(self) -> None:

@@ -291,3 +291,44 @@ def test_unknown_mode_without_its_planner_reports_invalid_input(
     )
     _spin_for(probe, 0.5)
     assert node.running
+
+
+def test_a_replan_request_replans_from_the_robot_and_names_the_requester(
+    graph: Graph, probe: Probe
+) -> None:
+    """A stuck follower's request on ``replan_request`` replans even with the robot inside
+    its corridor (no pose trigger fires), and the plan's status says who asked and why."""
+    from hierplan.ros.qos import COMMAND, POSE
+
+    _, _, _, status_t, pose_t, _ = _msgs()
+    sets, _, _, status = _subscribe(probe)
+    pose_pub = probe.node.create_publisher(pose_t, "/robot_pose", POSE)
+    req_pub = probe.node.create_publisher(status_t, "/replan_request", COMMAND)
+    node = graph.start_node(
+        "global_planner",
+        "hierplan_global",
+        "global_planner",
+        params={"world_file": "paper_known", "min_replan_interval": 0.0},
+    )
+    _wait(probe, node, lambda: bool(sets), "the first plan")
+    first = sets[-1]
+    wp = _xy(first.waypoints)
+    inside = 0.5 * (wp[0] + wp[1])
+    for _ in range(5):
+        _pose(probe, pose_pub, *inside)
+        _spin_for(probe, 0.1)
+    assert sets[-1].plan_id == first.plan_id  # inside the corridor: no pose-driven replan
+    _spin_for(probe, 0.5)  # let the request publisher match the node's subscription
+    req = status_t()
+    req.node = "/rhc_planner"
+    req.code = status_t.SOLVER_FAILED
+    req.message = "stuck: test"
+    req_pub.publish(req)
+    _wait(probe, node, lambda: sets[-1].plan_id > first.plan_id, "a replan on request")
+    assert np.allclose(_xy(sets[-1].waypoints)[0], inside, atol=1e-6)
+    _wait(
+        probe,
+        node,
+        lambda: any("/rhc_planner asked: stuck: test" in s.message for s in status),
+        "the requester and its reason in the status",
+    )

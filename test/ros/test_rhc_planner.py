@@ -211,3 +211,85 @@ def _spin_quietly(probe: Probe, done: Any, timeout: float) -> None:
     end = time.monotonic() + timeout
     while not done() and time.monotonic() < end:
         probe.executor.spin_once(timeout_sec=0.05)
+
+
+def test_a_pivot_stays_inside_the_set_and_turns_towards_the_waypoint() -> None:
+    from hierplan_mid.rhc_planner import pivot_centre, plan_pivot
+
+    from hierplan.geometry import ConvexPolygon
+
+    sep, margin = 0.1397, 0.005
+    box = ConvexPolygon.from_vertices([[0.0, 0.0], [0.4, 0.0], [0.4, 0.4], [0.0, 0.4]])
+    # Facing the top edge 6 cm ahead, the waypoint to the right: turn clockwise (about the
+    # right wheel) as far as the centre's arc keeps `margin` inside, with the overshoot spare.
+    pose = (0.2, 0.34, math.pi / 2)
+    pv = plan_pivot(pose, [box], sep, 0.0, margin)
+    assert pv is not None
+    assert pv.direction == -1
+    assert pv.wheels(0.05) == (0.05, 0.0)
+    assert math.radians(10.0) <= pv.angle <= pv.checked - math.radians(10.0) + 1e-9
+    for k in range(101):
+        c = pivot_centre(pose, sep, pv.direction, pv.checked * k / 100)
+        assert box.margin(c) >= margin - 1e-12
+    # Just past the checked room the arc leaves the margin: the room is the real limit.
+    assert box.margin(pivot_centre(pose, sep, -1, pv.checked + math.radians(2.0))) < margin
+    # Turning about the left wheel moves the centre forward and left, as a pivot should.
+    cx, cy = pivot_centre((0.0, 0.0, 0.0), sep, 1, math.pi / 2)
+    assert math.isclose(cx, sep / 2)
+    assert math.isclose(cy, sep / 2)
+    # No room at all (5 mm from the edge, facing it): no pivot.
+    assert plan_pivot((0.2, 0.395, math.pi / 2), [box], sep, 0.0, margin) is None
+    # Outside every set: no pivot.
+    assert plan_pivot((0.5, 0.5, 0.0), [box], sep, 0.0, margin) is None
+
+
+def test_stuck_facing_a_set_edge_it_reports_asks_for_a_plan_and_pivots_in_bounds(
+    graph: Graph, probe: Probe
+) -> None:
+    """Stopped 6 cm in front of the first set's edge, facing it, every solve fails (no
+    certifiable trajectory turns on the spot). After ``stuck_time`` the node says so
+    (SOLVER_FAILED, "stuck"), publishes a replan request, and pivots clockwise about the
+    right wheel (towards the next waypoint) with one wheel stopped and the other at
+    ``pivot_speed``; the pose never turns here, so the pivot ends at its time limit."""
+    from geometry_msgs.msg import PoseStamped
+
+    from hierplan_msgs.msg import FeasibleSetArray, PlannerStatus, WheelSpeeds
+
+    _start(graph, probe, stuck_time=0.5, pivot_speed=0.05, robot_radius=0.11)
+    sets_pub = probe.node.create_publisher(FeasibleSetArray, "feasible_sets", LATCHED)
+    pose_pub = probe.node.create_publisher(PoseStamped, "robot_pose", POSE)
+    wheels = probe.subscribe("wheel_speeds", WheelSpeeds, COMMAND)
+    status = probe.subscribe("planner_status", PlannerStatus, STATUS)
+    requests = probe.subscribe("replan_request", PlannerStatus, COMMAND)
+    sets_pub.publish(_plan_msg(probe))
+
+    def feed() -> None:
+        stamp = probe.node.get_clock().now().to_msg()
+        pose_pub.publish(pose_stamped(0.3, 0.44, math.pi / 2, stamp))
+
+    probe.node.create_timer(0.05, feed)
+    probe.spin_until(lambda: bool(requests), 90.0, "a replan request")
+    req = requests[-1]
+    assert req.code == PlannerStatus.SOLVER_FAILED
+    assert req.node == "/rhc_planner"
+    assert req.message.startswith("stuck: ")
+    assert "pivoting" in req.message
+    assert "clockwise about the right wheel" in req.message
+    probe.spin_until(
+        lambda: any(s.code == PlannerStatus.SOLVER_FAILED and "stuck" in s.message for s in status),
+        10.0,
+        "SOLVER_FAILED: stuck",
+    )
+    probe.spin_until(
+        lambda: any(w.left == 0.05 and w.right == 0.0 for w in wheels), 10.0, "the pivot"
+    )
+    probe.spin_until(
+        lambda: any("recovery pivot ended: time limit" in s.message for s in status),
+        30.0,
+        "the end of the pivot",
+    )
+    for w in wheels:
+        assert 0.0 <= w.left <= MAX + 1e-12
+        assert 0.0 <= w.right <= MAX + 1e-12
+    # The pivot's commands were only ever (pivot speed, 0) or a stop.
+    assert all((w.left, w.right) in ((0.05, 0.0), (0.0, 0.0)) for w in wheels)
