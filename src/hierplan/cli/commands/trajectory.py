@@ -39,7 +39,10 @@ def register(sub: Any) -> None:
         "--period", type=float, default=0.1, help="re-planning period dT in seconds (default 0.1)"
     )
     p.add_argument(
-        "--solver", choices=SOLVERS, default=OCPConfig().solver, help="warm-step NLP solver"
+        "--solver",
+        choices=SOLVERS,
+        default=OCPConfig().solver,
+        help="NLP solver of every step (a failed sqpmethod solve falls back to IPOPT)",
     )
     p.add_argument("--json", metavar="OUT", help="write the run as JSON to OUT")
     p.add_argument("--figure", metavar="PNG", help="write the Fig. 14-style figure to PNG")
