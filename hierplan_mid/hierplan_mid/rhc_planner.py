@@ -19,6 +19,14 @@ with the node clock. Zero wheel speeds with a ``planner_status`` of NO_POSE / ST
 pose within ``pose_timeout``) / NO_PLAN; SOLVER_FAILED while falling back or stopping;
 GOAL_REACHED within ``goal_tolerance`` of the last waypoint.
 
+Dead ends: when the wheels are stopped and every solve has failed for ``stuck_time`` (a
+non-reversing robot stopped facing a set's edge a few cm ahead has no certifiable
+trajectory, and nothing changes by itself), the node reports SOLVER_FAILED ``stuck: ...``,
+publishes the same as a request on ``replan_request`` (hierplan_msgs/PlannerStatus, COMMAND;
+the global_planner replans from where the robot stands) and, when there is room, pivots about
+one stopped wheel inside the feasible set holding the robot (:func:`plan_pivot`,
+:meth:`RhcPlannerNode._check_stuck`).
+
 Callback groups: subscriptions, the solves (pose wake-up and timer) and the command timer each
 have their own mutually exclusive group, so on run_node's MultiThreadedExecutor a solve never
 starves the pose subscription or the 50 Hz commands, and two solves never overlap.
@@ -679,7 +687,9 @@ class RhcPlannerNode(Node):
         self._stuck_since = None
         if planner is not None:
             planner.halt()
-        self.status.set(PlannerStatus.SOLVER_FAILED, f"recovery pivot ended: {end}; replanning")
+        self.status.set(
+            PlannerStatus.SOLVER_FAILED, f"recovery pivot ended: {end}; solving from rest"
+        )
         return None
 
     # -- wheel commands (command_rate Hz) ------------------------------------------------------
