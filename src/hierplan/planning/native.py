@@ -146,7 +146,9 @@ def available() -> bool:
 
 
 def _ptr(a: NDArray[Any]) -> int:
-    return int(a.ctypes.data)
+    """The data address of ``a`` (through the array interface: ``a.ctypes`` builds a helper
+    object per call, several microseconds each, and a plan makes dozens of these calls)."""
+    return int(a.__array_interface__["data"][0])
 
 
 def inflated_sets(
