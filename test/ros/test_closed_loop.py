@@ -94,10 +94,11 @@ def test_known_scenario_reaches_the_goal(graph: Graph) -> None:
 
 @pytest.mark.xfail(
     reason=(
-        "not yet reliable (failed 7 of 11 runs here while the mid-level solver was being changed "
-        "and the machine was loaded): after a stop near a 0.4 m passage's wall the "
-        "non-reversing robot can face a set boundary a few cm ahead, and every solve from "
-        "there fails certification; see the README's closed-loop notes"
+        "not yet reliable: 2 of 7 real-time runs here reached the goal after the dead-end "
+        "recovery (stuck status, replan request, pivot; 4 of 11 before it, on a loaded "
+        "machine). In all 5 failures the tracking error carried the robot's centre 4-5 mm into "
+        "the 0.02 m safety margin at one of two corners, where no feasible set holds it and "
+        "the global planner finds no path or no sets; see the README's closed-loop notes"
     ),
     strict=False,
 )
