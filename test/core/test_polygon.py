@@ -63,3 +63,66 @@ def test_hull_of_random_points_is_convex_and_contains_them(pts: list[tuple[float
     assert p.area == pytest.approx(hull.volume, rel=1e-9)
     for q in arr:
         assert p.contains(q, tol=1e-7)
+
+
+#: Two feasible sets from a planner run that share a nearly vertical edge to within 1e-16 m:
+#: GEOS 3.14's overlay returned a MULTIPOINT for their intersection.
+_SHARED_EDGE = (
+    [
+        [0.3074240134684707, 0.8695496904760593],
+        [0.30742401346847076, 0.18088242165249535],
+        [1.0416516755403438, 0.38694680228287787],
+        [0.8693746993466989, 1.6430084547152268],
+    ],
+    [
+        [0.3074240134684707, 0.8695496904760591],
+        [0.30742401346847076, 0.1808824216524953],
+        [1.110943397533994, 0.40639384372931725],
+        [0.7511995467429616, 1.4803543112225208],
+    ],
+)
+
+
+def test_intersection_of_sets_sharing_an_edge() -> None:
+    a, b = (ConvexPolygon.from_vertices(v) for v in _SHARED_EDGE)
+    # Reference: GEOS with snap rounding to 1e-12 m (the plain overlay fails on this pair).
+    shapely = pytest.importorskip("shapely")
+    ref = shapely.intersection(
+        shapely.Polygon(a.vertices), shapely.Polygon(b.vertices), grid_size=1e-12
+    )
+    assert a.overlap_area(b) == pytest.approx(ref.area, rel=1e-9)
+    assert b.overlap_area(a) == pytest.approx(ref.area, rel=1e-9)
+    assert is_convex(a.intersection(b))
+
+
+def test_intersection_of_apart_and_touching_polygons_is_empty() -> None:
+    square = ConvexPolygon.from_vertices([[0, 0], [1, 0], [1, 1], [0, 1]])
+    apart = ConvexPolygon.from_vertices([[2, 0], [3, 0], [3, 1]])
+    touching = ConvexPolygon.from_vertices([[1, 0], [2, 0], [2, 1], [1, 1]])
+    assert square.intersection(apart).shape == (0, 2)
+    assert square.overlap_area(apart) == 0.0
+    assert square.overlap_area(touching) == 0.0
+    inner = ConvexPolygon.from_vertices([[0.25, 0.25], [0.75, 0.25], [0.5, 0.75]])
+    assert square.overlap_area(inner) == pytest.approx(inner.area)
+    assert inner.overlap_area(square) == pytest.approx(inner.area)
+
+
+@given(
+    st.lists(st.tuples(st.floats(0, 1), st.floats(0, 1)), min_size=3, max_size=12),
+    st.lists(st.tuples(st.floats(0, 1), st.floats(0, 1)), min_size=3, max_size=12),
+)
+def test_intersection_area_matches_geos_on_random_hulls(
+    pa: list[tuple[float, float]], pb: list[tuple[float, float]]
+) -> None:
+    shapely = pytest.importorskip("shapely")
+    ha = shapely.MultiPoint(pa).convex_hull
+    hb = shapely.MultiPoint(pb).convex_hull
+    if ha.geom_type != "Polygon" or hb.geom_type != "Polygon" or min(ha.area, hb.area) < 1e-6:
+        return
+    try:
+        a = ConvexPolygon.from_vertices(np.array(ha.exterior.coords)[:-1])
+        b = ConvexPolygon.from_vertices(np.array(hb.exterior.coords)[:-1])
+    except PolygonError:
+        return
+    ref = shapely.intersection(ha, hb, grid_size=1e-12).area
+    assert a.overlap_area(b) == pytest.approx(ref, abs=1e-9)

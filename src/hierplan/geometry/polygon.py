@@ -158,6 +158,42 @@ class ConvexPolygon:
         p = np.asarray(point, dtype=np.float64)
         return bool(np.all(self.A @ p <= self.b + tol))
 
+    def intersection(self, other: ConvexPolygon) -> FloatArray:
+        """The vertices (k x 2, counter-clockwise; k = 0 when they do not overlap in an area)
+        of ``self ∩ other``, by clipping ``self`` with each half-plane of ``other``.
+
+        Two convex polygons meet in a convex polygon, so clipping is exact up to rounding and
+        has no degenerate cases to get wrong. (GEOS's general overlay has been seen to return
+        a MULTIPOINT for two valid, clearly overlapping quadrilaterals that share a nearly
+        vertical edge to within 1e-16 m; the feasible sets the planners chain together share
+        such edges all the time.)
+        """
+        poly = self.vertices
+        for a, b in zip(other.A, other.b, strict=True):
+            s = poly @ a - b
+            if np.all(s <= 0.0):
+                continue
+            if np.all(s >= 0.0):
+                return np.empty((0, 2))
+            out: list[FloatArray] = []
+            n = poly.shape[0]
+            for j in range(n):
+                k = (j + 1) % n
+                sp, sq = s[j], s[k]
+                if sp <= 0.0:
+                    out.append(poly[j])
+                if (sp < 0.0 < sq) or (sq < 0.0 < sp):
+                    out.append(poly[j] + (sp / (sp - sq)) * (poly[k] - poly[j]))
+            if len(out) < 3:
+                return np.empty((0, 2))
+            poly = np.array(out)
+        return poly
+
+    def overlap_area(self, other: ConvexPolygon) -> float:
+        """Area (m^2) of ``self ∩ other`` (0 when they only touch or are apart)."""
+        v = self.intersection(other)
+        return max(0.0, signed_area(v)) if v.shape[0] >= 3 else 0.0
+
     def margin(self, point: ArrayLike) -> float:
         """Signed distance (m) from ``point`` to the boundary: positive inside (exact for convex)."""
         p = np.asarray(point, dtype=np.float64)

@@ -152,8 +152,11 @@ def assign_sets(
 
 def _overlap_target(a: ConvexPolygon, b: ConvexPolygon, point: FloatArray) -> FloatArray | None:
     """The point of ``a ∩ b`` (shrunk by 1 cm where possible) nearest to ``point``."""
-    inter = Polygon(a.vertices).intersection(Polygon(b.vertices))
-    if inter.is_empty or inter.area <= 0:
+    v = a.intersection(b)  # convex clipping: GEOS's overlay can fail on shared edges
+    if v.shape[0] < 3:
+        return None
+    inter = Polygon(v)
+    if inter.area <= 0:
         return None
     shrunk = inter.buffer(-0.01)
     region = shrunk if (not shrunk.is_empty and shrunk.area > 0) else inter

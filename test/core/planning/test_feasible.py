@@ -33,8 +33,8 @@ def _check_sets(free: shapely.Geometry, sets: list, line: shapely.Geometry) -> N
     for s, p in zip(sets, polys, strict=True):
         assert is_convex(s.vertices)
         assert slack.covers(p)
-    for a, b in itertools.pairwise(polys):
-        assert shapely.area(shapely.intersection(a, b)) > 1e-12
+    for a, b in itertools.pairwise(sets):
+        assert a.overlap_area(b) > 1e-12  # convex clipping, not GEOS's overlay
     assert shapely.buffer(shapely.union_all(polys), 1e-8).covers(line)
 
 

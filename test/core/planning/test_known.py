@@ -57,8 +57,10 @@ def assert_valid_plan(world: World, plan: GlobalPlan) -> None:
         for g, o in zip(grown, exact, strict=True):
             assert shapely.area(shapely.intersection(p, g)) <= 1e-8 * p.length
             assert shapely.distance(p, o) >= r - 1e-9
-    for a, b in itertools.pairwise(polys):
-        assert shapely.area(shapely.intersection(a, b)) > 1e-12, "consecutive sets must overlap"
+    # Overlap by convex clipping (GEOS's overlay has returned a MULTIPOINT for two clearly
+    # overlapping sets sharing a nearly identical edge; see ConvexPolygon.intersection).
+    for a, b in itertools.pairwise(sets):
+        assert a.overlap_area(b) > 1e-12, "consecutive sets must overlap"
     assert sets[0].contains(world.start[:2], tol=1e-9)
     assert sets[-1].contains(world.goal, tol=1e-9)
     union = shapely.buffer(shapely.union_all(polys), 1e-8)
