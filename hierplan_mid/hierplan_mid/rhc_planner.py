@@ -388,7 +388,12 @@ class RhcPlannerNode(Node):
             ocp=OCPConfig(horizon=self._p("horizon"), solver=self._p("solver")),
         )
         planner = RecedingHorizonPlanner(robot, cfg)
+        # Building every solver structure takes ~2 s of CPU (much longer in wall time on a
+        # loaded machine): say so, rather than leave an older status standing meanwhile.
+        self.status.set(PlannerStatus.NO_PLAN, "building the solvers (warm-up)")
+        t0 = time.monotonic()
         planner.ocp.warm_up()
+        self.get_logger().info(f"solvers built in {time.monotonic() - t0:.1f} s")
         return planner
 
     # -- inputs --------------------------------------------------------------------------------
