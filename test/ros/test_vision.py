@@ -245,7 +245,9 @@ def test_localiser_reads_a_video_file(graph: Graph, probe: Probe, tmp_path: Path
     writer = cv2.VideoWriter(str(video), cv2.VideoWriter_fourcc(*"MJPG"), 30, (320, 240))
     assert writer.isOpened()
     rng = np.random.default_rng(0)
-    for _ in range(90):
+    # 15 s of video: the localiser starts reading at once, and on a loaded machine DDS
+    # discovery between it and the probe has taken longer than a 3 s clip (no pose seen).
+    for _ in range(450):
         writer.write(render.render((2.5, 1.2, 1.0), rng))
     writer.release()
     status = probe.subscribe("planner_status", PlannerStatus, STATUS)
@@ -264,7 +266,7 @@ def test_localiser_reads_a_video_file(graph: Graph, probe: Probe, tmp_path: Path
         lambda: any(
             m.node.endswith("/localiser") and m.code == PlannerStatus.STALE_INPUT for m in status
         ),
-        20.0,
+        60.0,
         "STALE_INPUT after the end of the video",
     )
     probe.spin_until(
