@@ -51,34 +51,27 @@ echo "$ROOT/src" > "$SITE/hierplan-src.pth"
 # every venv Python gets the workspace environment (see src/hierplan/runtime/env.py).
 echo "import hierplan.runtime.env as _e; _e.apply_workspace_env()" > "$SITE/hierplan-workspace.pth"
 
-CURRENT="grid-native"
-# hierplan.grid's native A*/LPA*/D* Lite kernels (loaded with ctypes; the pure-Python searches
-# are the fallback). Rebuilt only when the C source is newer than the library; ISO C99 keeps
-# floating-point contraction off so the results match the Python versions bit for bit.
-GRID_C="src/hierplan/grid/_native/gridsearch.c"
-GRID_SO="src/hierplan/grid/_native/libgridsearch.so"
-if [ ! -f "$GRID_SO" ] || [ "$GRID_C" -nt "$GRID_SO" ]; then
-  step "compiling $GRID_SO"
-  command -v cc >/dev/null || fail "no C compiler (cc) for $GRID_C"
-  cc -std=c99 -O2 -Wall -shared -fPIC -o "$GRID_SO.tmp.$$" "$GRID_C" -lm || fail "cc $GRID_C"
-  mv -f "$GRID_SO.tmp.$$" "$GRID_SO"  # atomic: running tests never load a half-written file
-else
-  step "native grid kernels up to date"
-fi
-
-CURRENT="planning-native"
-# hierplan.planning's native kernels (inflated feasible sets, funnel search; ctypes; the Python
-# versions are the fallback). Same rules as the grid kernels above.
-PLAN_C="src/hierplan/planning/_native/planning.c"
-PLAN_SO="src/hierplan/planning/_native/libplanning.so"
-if [ ! -f "$PLAN_SO" ] || [ "$PLAN_C" -nt "$PLAN_SO" ]; then
-  step "compiling $PLAN_SO"
-  command -v cc >/dev/null || fail "no C compiler (cc) for $PLAN_C"
-  cc -std=c99 -O2 -Wall -shared -fPIC -o "$PLAN_SO.tmp.$$" "$PLAN_C" -lm || fail "cc $PLAN_C"
-  mv -f "$PLAN_SO.tmp.$$" "$PLAN_SO"
-else
-  step "native planning kernels up to date"
-fi
+# The C kernels loaded with ctypes (the pure-Python versions are the fallback). Each library is
+# rebuilt only when its C source is newer; ISO C99 keeps floating-point contraction off so the
+# results match the Python versions bit for bit; written to a temporary name and moved into
+# place, so a running test never loads a half-written file.
+compile_kernel() {  # what, C source, shared library
+  CURRENT="$1"
+  if [ ! -f "$3" ] || [ "$2" -nt "$3" ]; then
+    step "compiling $3"
+    command -v cc >/dev/null || fail "no C compiler (cc) for $2"
+    cc -std=c99 -O2 -Wall -shared -fPIC -o "$3.tmp.$$" "$2" -lm || fail "cc $2"
+    mv -f "$3.tmp.$$" "$3"
+  else
+    step "$1 kernels up to date"
+  fi
+}
+# hierplan.grid: A*, LPA*, D* Lite.
+compile_kernel "grid-native" src/hierplan/grid/_native/gridsearch.c \
+  src/hierplan/grid/_native/libgridsearch.so
+# hierplan.planning: inflated feasible sets, funnel search, C-space helpers.
+compile_kernel "planning-native" src/hierplan/planning/_native/planning.c \
+  src/hierplan/planning/_native/libplanning.so
 
 CURRENT="vision-native"
 # hierplan.vision's kernels build themselves on first use (hierplan/vision/native.py, the one
