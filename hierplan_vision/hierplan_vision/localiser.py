@@ -305,4 +305,4 @@ class LocaliserNode(Node):
 
 def main(args: list[str] | None = None) -> None:
     """Run the node (``ros2 run hierplan_vision localiser``)."""
-    run_node(LocaliserNode, args)
+    run_node(LocaliserNode, args, threads=1)

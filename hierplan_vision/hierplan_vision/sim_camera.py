@@ -157,7 +157,7 @@ class SimCamera(Node):
 def main(args: list[str] | None = None) -> None:
     """Run the node (``ros2 run hierplan_vision sim_camera``)."""
     try:
-        run_node(SimCamera, args)
+        run_node(SimCamera, args, threads=1)
     except HierplanError as exc:
         # A bad world or calibration file: say so and exit non-zero instead of a traceback.
         print(f"sim_camera: {exc}")

@@ -8,7 +8,11 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 import rclpy
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.executors import (
+    ExternalShutdownException,
+    MultiThreadedExecutor,
+    SingleThreadedExecutor,
+)
 from rclpy.node import Node
 
 from hierplan.ros.qos import STATUS
@@ -60,7 +64,13 @@ class StatusPublisher:
 def run_node(
     factory: Callable[[], Node], args: Sequence[str] | None = None, threads: int = 2
 ) -> None:
-    """Init rclpy, spin the node on a multi-threaded executor, shut down cleanly (Jazzy).
+    """Init rclpy, spin the node, shut down cleanly (Jazzy).
+
+    ``threads`` > 1: a MultiThreadedExecutor, for nodes whose callback groups must run side
+    by side (the rhc_planner's solves). ``threads`` == 1: the SingleThreadedExecutor, for nodes
+    with nothing to overlap: rclpy's MultiThreadedExecutor costs a lot of CPU per callback in
+    its Python spin loop (the localiser fed at 30 fps took 0.80 CPU-s/s with it, 0.31 without;
+    its detection itself takes about 0.01).
 
     Ctrl-C (SIGINT) and an external shutdown end the spin; ``on_shutdown()`` of the node, when it
     has one, runs before the node is destroyed (e.g. to send MotorOff).
@@ -69,7 +79,9 @@ def run_node(
     node: Any = None
     try:
         node = factory()
-        executor = MultiThreadedExecutor(num_threads=threads)
+        executor: Any = (
+            SingleThreadedExecutor() if threads == 1 else MultiThreadedExecutor(num_threads=threads)
+        )
         executor.add_node(node)
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
