@@ -172,7 +172,10 @@ def test_emulated_firmware_watchdog_stops_a_killed_bridge(
 
     port = free_port()
     _, log = start_emulator(graph, tmp_path, port, motor_timeout=0.5)
-    bridge = start_bridge(graph, port)
+    # A long bridge watchdog: on a loaded machine a pause between the driving bursts below can
+    # outlast the default 0.3 s, and the bridge's own MotorOff would then be the last command
+    # before the kill (seen in CI), which is not what this test is about.
+    bridge = start_bridge(graph, port, command_timeout=5.0)
     status = probe.subscribe("planner_status", PlannerStatus, STATUS)
     wheels = probe.subscribe("applied_wheel_speeds", WheelSpeeds, POSE)
     drv = Driver(probe)
