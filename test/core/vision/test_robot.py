@@ -177,13 +177,14 @@ def test_covariance_matches_the_spread_over_noisy_frames(
     assert np.all((ratio > 1 / 3) & (ratio < 3)), ratio
 
 
-@pytest.mark.parametrize(
-    ("opts", "tilt"),
-    [
-        (RenderOptions(noise=2.0, blur=0.7), 0.0),
-        (RenderOptions(noise=6.0, blur=1.0, lighting=0.3), 0.25),
-    ],
-)
+#: The simulated camera's default conditions and hard ones (noise, blur, uneven light, tilt).
+COV_CONDITIONS = [
+    (RenderOptions(noise=2.0, blur=0.7), 0.0),
+    (RenderOptions(noise=6.0, blur=1.0, lighting=0.3), 0.25),
+]
+
+
+@pytest.mark.parametrize(("opts", "tilt"), COV_CONDITIONS)
 def test_covariance_matches_the_error_over_random_poses(
     world: World, opts: RenderOptions, tilt: float
 ) -> None:
@@ -223,13 +224,7 @@ def test_covariance_6x6_layout(world: World) -> None:
     assert found.covariance_6x6(unobserved=5.0)[14] == 5.0  # z's variance, index 6 * 2 + 2
 
 
-@pytest.mark.parametrize(
-    ("opts", "tilt"),
-    [
-        (RenderOptions(noise=2.0, blur=0.7), 0.0),
-        (RenderOptions(noise=6.0, blur=1.0, lighting=0.3), 0.25),
-    ],
-)
+@pytest.mark.parametrize(("opts", "tilt"), COV_CONDITIONS)
 def test_native_kernel_gives_the_python_pose(
     world: World, opts: RenderOptions, tilt: float
 ) -> None:
