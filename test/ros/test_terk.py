@@ -277,7 +277,15 @@ def test_bad_wheel_speeds_never_reach_the_wire(graph: Graph, probe: Probe, tmp_p
     status = probe.subscribe("planner_status", PlannerStatus, _status_qos())
     drv = Driver(probe)
     drv.wait_for_bridge()
-    drv.drive(0.1, 0.1, 0.5)
+    # Drive until good commands reach the wire: only then is the bridge surely receiving
+    # (its side of the DDS match can lag the probe's on a loaded machine, and commands sent
+    # before it are lost), so the bad ones below all arrive.
+    tick = abs(DriveConfig().rim_to_ticks(0.1, "left"))
+    deadline = time.monotonic() + 30.0
+    while not any(e["velocities"][:2] == [tick, tick] for e in speed_entries(read_log(log))):
+        assert time.monotonic() < deadline, "no (0.1, 0.1) command reached the emulator"
+        drv.drive(0.1, 0.1, 0.25)
+    drv.drive(0.1, 0.1, 0.25)
     bad = [
         (math.nan, 0.1),
         (0.1, math.inf),
@@ -313,7 +321,6 @@ def test_bad_wheel_speeds_never_reach_the_wire(graph: Graph, probe: Probe, tmp_p
     # the last good (0.1, 0.1) command and the first clamped (-0.5, 0.1) -> (0, 0.1) one. Commands
     # arrive every 50 ms throughout, so the 2 s watchdog cannot be what sent it. (Judged by order
     # on the wire, not by wall-clock time, which a loaded machine stretches.)
-    tick = abs(DriveConfig().rim_to_ticks(0.1, "left"))
     good = [i for i, e in enumerate(entries) if e in speeds and e["velocities"][:2] == [tick, tick]]
     clamped = [i for i, e in enumerate(entries) if e in speeds and e["velocities"][:2] == [0, tick]]
     assert good, "(0.1, 0.1) on the wire"
