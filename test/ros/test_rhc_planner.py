@@ -4,6 +4,7 @@ a stale pose stops the wheels with STALE_INPUT; a plan with no sets means NO_PLA
 from __future__ import annotations
 
 import math
+import re
 import time
 from collections.abc import Callable
 from typing import Any
@@ -33,6 +34,9 @@ def _plan_msg(probe: Probe, status: int = 0) -> Any:
         msg.waypoints = xy_points(L_WAYPOINTS)
     msg.status = status
     return msg
+
+
+_RECEIPT_AGE = re.compile(r"robot_pose is ([0-9.]+) s old")
 
 
 def _start(graph: Graph, probe: Probe, **params: Any) -> None:
@@ -79,13 +83,23 @@ def test_plans_and_commands_within_the_wheel_limits_then_stops_on_a_stale_pose(
         assert 0.0 <= w.right <= MAX + 1e-12
     assert any(s.code == PlannerStatus.OK for s in status)
 
-    # Stop feeding poses: after pose_timeout the wheels must be zero and the status STALE_INPUT.
+    # Stop feeding poses: after pose_timeout the wheels must be zero and the status STALE_INPUT
+    # for a pose *received* pose_timeout ago. (On a loaded machine a pose can also be processed
+    # after it was measured more than pose_timeout ago -- also STALE_INPUT, "was measured ...
+    # ago" -- before or just after the feed stops; that one does not prove the receipt timeout.)
     feeding["on"] = False
-    t0 = time.monotonic()
-    probe.spin_until(
-        lambda: any(s.code == PlannerStatus.STALE_INPUT for s in status), 10.0, "STALE_INPUT"
-    )
-    assert time.monotonic() - t0 >= 0.3
+    n0 = len(status)
+
+    def receipt_ages() -> list[float]:
+        found = (
+            _RECEIPT_AGE.fullmatch(s.message)
+            for s in status[n0:]
+            if s.code == PlannerStatus.STALE_INPUT
+        )
+        return [float(m.group(1)) for m in found if m is not None]
+
+    probe.spin_until(lambda: bool(receipt_ages()), 10.0, "STALE_INPUT for the last pose's receipt")
+    assert receipt_ages()[0] >= 0.5
     k = len(wheels)
     probe.spin_until(lambda: len(wheels) >= k + 10, 5.0, "commands after the stale pose")
     assert all(w.left == 0.0 and w.right == 0.0 for w in wheels[k:])
