@@ -20,6 +20,11 @@ compare):
   searches collect the changed cells meanwhile and repair them all at the next search.
 * ``"changed"``: search after every step whose sensing changed the learned map anywhere (the
   D* Lite paper's main loop), whether or not the plan was affected.
+* ``"every"``: search after every step (sense, move one cell, replan: the loop as the
+  paper's Figs. 5 and 6 and this project's issue describe it). Repeated A* then searches from
+  scratch at every step even when nothing changed; an incremental search with nothing to
+  repair only moves its start (D* Lite) or re-keys (LPA*). It shows what a per-step replanner
+  pays, not how often A* needs to search.
 
 ``astar`` searches from scratch (forward, robot to goal) each time; ``lpastar`` and
 ``dstar-lite`` search from the goal towards the robot and repair only what changed (LPA*
@@ -48,7 +53,7 @@ from hierplan.grid.search import (
 __all__ = ["REPLAN_POLICIES", "ExplorationResult", "Explorer", "LearnedMap", "explore"]
 
 #: When a traverse searches again (see the module docstring).
-REPLAN_POLICIES = ("invalidated", "changed")
+REPLAN_POLICIES = ("invalidated", "changed", "every")
 
 
 @dataclass
@@ -116,8 +121,9 @@ class Explorer:
         heuristic: heuristic name (default octile for 8, manhattan for 4).
         learned: start from this learned map (kept and updated in place) instead of nothing.
         backend: "auto" (native C kernels when they load), "native" or "python".
-        replan: "invalidated" (search only when the plan is no longer known to be optimal)
-            or "changed" (after every change of the learned map); see the module docstring.
+        replan: "invalidated" (search only when the plan is no longer known to be optimal),
+            "changed" (after every change of the learned map) or "every" (after every step);
+            see the module docstring.
 
     Raises:
         GridQueryError: bad algorithm, backend, connectivity, heuristic, replanning policy or
@@ -260,10 +266,10 @@ class Explorer:
     def plan(self) -> list[tuple[int, int]] | None:
         """Optimal path (cells, robot first, goal last) on the learned map, or None.
 
-        Searches only when the learned map changed or the robot left the last plan; otherwise
-        returns the rest of the last plan.
+        Searches only when the learned map changed or the robot left the last plan (or always,
+        with ``replan="every"``); otherwise returns the rest of the last plan.
         """
-        if not self._dirty and self._plan is not None:
+        if not self._dirty and self._plan is not None and self.replan != "every":
             return self._plan[self._plan_pos :]
         # Both kinds of search go straight to their one kernel call per replan (native
         # backend): the fixed cost per search is then about the same for all algorithms.
@@ -321,7 +327,7 @@ def explore(
         heuristic: heuristic name, default octile (8) or manhattan (4).
         max_steps: stop with status "step_limit" after this many moves (default: 4 x cells).
         backend: "auto" (native C kernels when they load), "native" or "python".
-        replan: "invalidated" (default) or "changed"; see :data:`REPLAN_POLICIES`.
+        replan: "invalidated" (default), "changed" or "every"; see :data:`REPLAN_POLICIES`.
 
     Raises:
         GridQueryError: start blocked or outside, goal outside, horizon < 1, bad options.

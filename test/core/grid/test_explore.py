@@ -132,7 +132,8 @@ def test_walk_is_legal_and_status_is_right(
 
 @pytest.mark.parametrize("algorithm", ALGORITHMS)
 def test_replanning_policies(algorithm: str) -> None:
-    """Policy "invalidated" searches again only when the plan is blocked, "changed" at every change."""
+    """Policy "invalidated" searches again only when the plan is blocked, "changed" at every
+    change, "every" at every step."""
     blocked = np.zeros((6, 40), bool)
     blocked[4, 20] = True  # seen on the way, never on the straight plan along row 0
     blocked[0:2, 30] = True  # blocks the plan: a detour through row 2
@@ -146,5 +147,17 @@ def test_replanning_policies(algorithm: str) -> None:
     assert eager.replans == 2  # the off-path cell at (20, 4) triggers one more search
     assert lazy.length == pytest.approx(eager.length)
     _check_walk(truth, lazy.path, 8)
+    # "every": one search per step (the first included), the same optimal walk.
+    steady = explore(truth, (0, 0), (39, 0), sensor_horizon=4, algorithm=algorithm,
+                     replan="every")  # fmt: skip
+    assert steady.status == "reached"
+    assert steady.replans == len(steady.path) - 2  # a search before each move, none at the goal
+    assert steady.length == pytest.approx(lazy.length)
+    _check_walk(truth, steady.path, 8)
+    if algorithm == "astar":
+        assert steady.expansions > eager.expansions  # from scratch at every step
+    else:
+        # With nothing to repair, a step costs an incremental search (almost) nothing.
+        assert steady.expansions <= eager.expansions + len(steady.path)
     with pytest.raises(GridQueryError, match="unknown replanning policy"):
         explore(truth, (0, 0), (39, 0), replan="sometimes")

@@ -22,6 +22,7 @@ from hypothesis import strategies as st
 from hierplan.cli import main
 from hierplan.grid import (
     ALGORITHMS,
+    REPLAN_POLICIES,
     DStarLite,
     Explorer,
     GridError,
@@ -132,7 +133,7 @@ def test_backends_identical_on_movingai(movingai: Path) -> None:
                 assert (nat.path, nat.expansions) == (py.path, py.expansions), (name, i)
 
 
-@pytest.mark.parametrize("replan", ["invalidated", "changed"])
+@pytest.mark.parametrize("replan", REPLAN_POLICIES)
 @pytest.mark.parametrize("algorithm", ALGORITHMS)
 def test_exploration_identical_in_both_backends(algorithm: str, replan: str) -> None:
     rng = np.random.default_rng(7)

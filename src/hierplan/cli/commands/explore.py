@@ -34,7 +34,7 @@ def register(sub: Any) -> None:
             "cell within the square sensor horizon, moves one cell along its plan and replans "
             "by --replan: 'invalidated' (default) searches again only when a newly sensed "
             "obstacle breaks the rest of the plan, a cell turns free or the robot leaves the "
-            "plan; 'changed' after every change to the sensed map. The input is a world file (or bundled world name), "
+            "plan; 'changed' after every change to the sensed map; 'every' after every step. The input is a world file (or bundled world name), "
             "rasterised on world.unknown.grid_cells (default 50 x 50) with obstacles grown by "
             "the robot radius, or a Moving AI .map. --start/--goal are metres in frame map for "
             "a world (default: the world's start and goal) and cell column/row for a .map "
