@@ -330,4 +330,7 @@ def _factory() -> QwerkEmulator:
 
 def main(args: list[str] | None = None) -> None:
     """Entry point of ``ros2 run hierplan_terk_bridge qwerk_emulator``."""
-    run_node(_factory, args)
+    # Every ROS callback of the node is in its default (mutually exclusive) group and the link
+    # or physics runs in its own thread, so a multi-threaded executor would overlap nothing and
+    # only cost its spin loop's CPU.
+    run_node(_factory, args, threads=1)

@@ -9,12 +9,25 @@ or A* from scratch). The feasible sets come from the sensed region only: the exa
 configuration space clipped to the sensor square is triangulated and Algorithm A
 (:func:`hierplan.planning.feasible_sets_along_path`) runs on the projected grid path, cut where
 it leaves the sensor square. Waypoints are that clipped polyline (m, frame ``map``).
+
+A way back into the configuration space: the planners plan for the robot radius plus a safety
+margin (``request.robot.radius``), and tracking error can carry the robot's centre a few
+millimetres into that margin, outside the configuration space, although the robot itself is
+clear. With ``recovery_margin`` > 0 such a start (clear of the obstacles by the *bare* radius
+``request.robot.radius - recovery_margin``, closer than the full one) is not refused: the grid
+search starts from the nearest cell the conservative raster keeps free that a straight segment
+from the start reaches through the bare-radius free space, and the feasible sets are built in
+the configuration space joined with a patch of the bare-radius one around the start. So the
+first set holds the start (for the bare radius), it overlaps the next, and the plan leads back
+into the full configuration space within about a cell. A start inside the bare radius of an
+obstacle is still ``invalid_world``.
 """
 
 from __future__ import annotations
 
 import math
 import time
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -59,6 +72,10 @@ class UnknownPlanner:
         algorithm: "dstar-lite" (default), "lpastar" or "astar" (from scratch).
         grow_sets: grow the feasible sets with neighbouring free triangles.
         tolerance: polygonal approximation tolerance of the grown obstacles, m.
+        recovery_margin: how much of the request's robot radius is safety margin, m (>= 0;
+            0: none). A start closer than the radius to an obstacle (or the field's edge) but
+            clear of it by the radius less this margin is led back into the configuration
+            space (see the module docstring) instead of being refused.
 
     Raises:
         UnknownPlannerConfigError: any argument out of range.
@@ -72,6 +89,7 @@ class UnknownPlanner:
         algorithm: str = "dstar-lite",
         grow_sets: bool = True,
         tolerance: float = DEFAULT_TOLERANCE,
+        recovery_margin: float = 0.0,
     ) -> None:
         if isinstance(sensor_horizon, bool) or int(sensor_horizon) != sensor_horizon:
             raise UnknownPlannerConfigError(
@@ -93,12 +111,21 @@ class UnknownPlanner:
             )
         if not (math.isfinite(tolerance) and tolerance > 0):
             raise UnknownPlannerConfigError(f"tolerance must be positive metres, got {tolerance}")
+        if isinstance(recovery_margin, bool) or not (
+            isinstance(recovery_margin, int | float)
+            and math.isfinite(recovery_margin)
+            and recovery_margin >= 0
+        ):
+            raise UnknownPlannerConfigError(
+                f"recovery_margin must be a number of metres >= 0, got {recovery_margin!r}"
+            )
         self.sensor_horizon = int(sensor_horizon)
         self.grid_resolution = float(grid_resolution)
         self.connectivity = int(connectivity)
         self.algorithm = algorithm
         self.grow_sets = bool(grow_sets)
         self.tolerance = float(tolerance)
+        self.recovery_margin = float(recovery_margin)
         self.frame: GridFrame | None = None
         self.learned: LearnedMap | None = None
         self._explorer: Explorer | None = None
@@ -107,6 +134,8 @@ class UnknownPlanner:
         #: Searches run and vertices expanded over the planner's life.
         self.searches = 0
         self.expansions = 0
+        #: Plans made from a start inside the safety margin (led back into the C-space).
+        self.recoveries = 0
 
     @property
     def name(self) -> str:

@@ -295,17 +295,18 @@ def _bridge(tri: Triangulation, a: int, b: int, limit: int = 10_000) -> list[int
     return walk
 
 
-def path_channel(tri: Triangulation, path_xy: ArrayLike) -> list[int]:
+def path_channel(tri: Triangulation, path_xy: ArrayLike, tol: float = 1e-9) -> list[int]:
     """The triangles a polyline crosses (paper Eq. 1), in order along it, made edge-connected.
 
     Where the polyline passes exactly through a vertex, the triangles around it are bridged by
-    a shortest walk through the adjacency graph.
+    a shortest walk through the adjacency graph. ``tol`` (m): how far outside every triangle
+    the polyline's ends may lie (then the nearest triangle counts).
 
     Raises:
         PathOutsideFreeSpaceError: the polyline starts outside every triangle.
     """
     p = np.asarray(path_xy, dtype=np.float64).reshape(-1, 2)
-    first = tri.locate(p[0])
+    first = tri.locate(p[0], tol=tol)
     if first < 0:
         raise PathOutsideFreeSpaceError(
             f"the path starts at ({p[0, 0]:.3f}, {p[0, 1]:.3f}), outside the free region"
@@ -328,7 +329,7 @@ def path_channel(tri: Triangulation, path_xy: ArrayLike) -> list[int]:
             hits, inter = hits[keep], inter[keep]
             s = shapely.line_locate_point(seg, shapely.centroid(inter))
             seq.extend(int(h) for h in hits[np.argsort(s, kind="stable")])
-    last = tri.locate(p[-1])
+    last = tri.locate(p[-1], tol=tol)
     if last >= 0:
         seq.append(last)
     chain: list[int] = [seq[0]]
@@ -395,7 +396,10 @@ def feasible_sets_along_path(
             )
     if math.isfinite(stray) and poly.shape[0] < 2:
         return feasible_sets_for_channel(tri, [tri.locate(s, tol=tolerance)], grow=grow)
-    return feasible_sets_for_channel(tri, path_channel(tri, poly), grow=grow)
+    # The ends were located within ``tolerance`` above; the channel must agree (a start just
+    # outside the polygonal free region, within the tolerance, passed the check and then
+    # failed here with "the path starts ... outside the free region").
+    return feasible_sets_for_channel(tri, path_channel(tri, poly, tol=tolerance), grow=grow)
 
 
 # -- Inflated sets: one large convex region per path segment ---------------------------------
