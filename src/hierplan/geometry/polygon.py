@@ -7,6 +7,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -143,15 +144,17 @@ class ConvexPolygon:
         """Area in m^2 (positive)."""
         return signed_area(self.vertices)
 
-    @property
+    @cached_property
     def centroid(self) -> FloatArray:
-        """Area centroid (m)."""
+        """Area centroid (m; computed once per polygon: the polygon is immutable)."""
         v = self.vertices
         x, y = v[:, 0], v[:, 1]
         xn, yn = np.roll(x, -1), np.roll(y, -1)
         c = x * yn - xn * y
         a = 0.5 * c.sum()
-        return np.array([((x + xn) * c).sum() / (6 * a), ((y + yn) * c).sum() / (6 * a)])
+        out = np.array([((x + xn) * c).sum() / (6 * a), ((y + yn) * c).sum() / (6 * a)])
+        out.setflags(write=False)  # shared by every caller
+        return out
 
     def contains(self, point: ArrayLike, tol: float = 1e-9) -> bool:
         """Whether ``point`` (m) lies inside or within ``tol`` metres of the boundary."""

@@ -285,6 +285,8 @@ class ObstacleDetector:
 def polygons_differ(a: ConvexPolygon, b: ConvexPolygon, tolerance: float) -> bool:
     """Whether some vertex of either polygon is farther than ``tolerance`` (m) from the
     other's boundary (a symmetric Hausdorff test on the vertices)."""
+    if a is b:  # a stream's reused outline (ObstacleDetector ``reuse``)
+        return False
     for p, q in ((a, b), (b, a)):
         for v in p.vertices:
             if abs(q.margin(v)) > tolerance:
