@@ -30,6 +30,7 @@ Run: ``.venv/bin/python -m bench.bench_grid [--quick]``. Prints Markdown tables 
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import math
 import platform
@@ -57,6 +58,7 @@ MOVINGAI = REPO.parent / "shared" / "movingai"
 OUT = REPO / "out" / "bench" / "grid.json"
 SQRT2 = math.sqrt(2.0)
 BACKENDS = ("native", "python")
+HEURISTICS = ("octile", "euclidean")
 ALGS = ("astar", "lpastar", "dstar-lite")
 
 
@@ -164,16 +166,21 @@ def bench_astar(maps: list[str], rows_per_map: int) -> list[dict[str, Any]]:
 
 
 def first_search(grid: OccupancyGrid, start: tuple[int, int], goal: tuple[int, int],
-                 alg: str) -> int:  # fmt: skip
+                 alg: str, heuristic: str) -> int:  # fmt: skip
     """Expansions of the first search of a traverse (what the robot sees at the start)."""
-    ex = Explorer(grid.width, grid.height, goal, start, algorithm=alg, backend="native")
+    ex = Explorer(grid.width, grid.height, goal, start, algorithm=alg, heuristic=heuristic,
+                  backend="native")  # fmt: skip
     ex.sense(grid.blocked, start, 10)
     ex.plan()
     return ex.expansions
 
 
 def bench_explore(
-    cases: list[tuple[str, int, int | None]], horizon: int, repeats: dict[str, int]
+    cases: list[tuple[str, int, int | None]],
+    horizon: int,
+    repeats: dict[str, int],
+    heuristic: str,
+    backends: tuple[str, ...],
 ) -> list[dict[str, Any]]:
     """Traverses per map, policy and backend: (map, start/goal pairs, step limit or None)."""
     out = []
@@ -182,13 +189,14 @@ def bench_explore(
         scen = read_scenarios(MOVINGAI / f"{name}.map.scen")
         picks = np.linspace(len(scen) // 2, len(scen) - 1, pairs).round().astype(int)
         firsts = {
-            alg: sum(first_search(grid, scen[i].start, scen[i].goal, alg) for i in picks)
+            alg: sum(first_search(grid, scen[i].start, scen[i].goal, alg, heuristic) for i in picks)
             for alg in ALGS
         }
         for policy in REPLAN_POLICIES:
-            for be in BACKENDS:
+            for be in backends:
                 rec: dict[str, Any] = {
                     "map": name,
+                    "heuristic": heuristic,
                     "replan": policy,
                     "backend": be,
                     "rows": [int(i) for i in picks],
@@ -205,8 +213,8 @@ def bench_explore(
                     for _ in range(repeats[be]):
                         for alg in ALGS:
                             r = explore(grid, s.start, s.goal, sensor_horizon=horizon,
-                                        algorithm=alg, max_steps=limit, backend=be,
-                                        replan=policy)  # fmt: skip
+                                        algorithm=alg, heuristic=heuristic, max_steps=limit,
+                                        backend=be, replan=policy)  # fmt: skip
                             best[int(i), alg] = min(best[int(i), alg], r.time_ms)
                             best_cpu[int(i), alg] = min(best_cpu[int(i), alg], r.cpu_ms)
                             runs[int(i), alg] = r
@@ -236,9 +244,9 @@ def bench_explore(
                     rec[alg]["cpu_vs_astar"] = rec[alg]["cpu_ms"] / a["cpu_ms"]
                     rec[alg]["first_vs_astar_total"] = firsts[alg] / a["expansions"]
                 out.append(rec)
-            a, b = out[-2], out[-1]
+            mine = out[-len(backends) :]
             for alg in ALGS:
-                if a[alg]["expansions"] != b[alg]["expansions"]:
+                if len({r[alg]["expansions"] for r in mine}) > 1:
                     raise RuntimeError(f"{name} {policy} {alg}: the backends' expansions differ")
     return out
 
@@ -279,18 +287,22 @@ def main(argv: list[str]) -> None:
         ("maze512-1-0", large, 300),
     ]
     repeats = {"native": 1 if args.quick else 5, "python": 1}
-    explore_res = bench_explore(cases, horizon=10, repeats=repeats)
-    for policy in REPLAN_POLICIES:
-        print(f"\n### Unknown terrain, horizon 10, replan={policy}: totals per map "
-              "(A* = from scratch at each search)\n")  # fmt: skip
+    # The paper's heuristic is Euclidean; octile is exact on an empty 8-connected grid. Pure
+    # Python runs the octile traverses only (Euclidean A* makes millions of expansions per
+    # traverse there; the backends' identical counts are also a test, test_native.py).
+    explore_res: list[dict[str, Any]] = []
+    for heuristic, backends in (("octile", BACKENDS), ("euclidean", ("native",))):
+        explore_res += bench_explore(cases, 10, repeats, heuristic, backends)
+    for heuristic, policy in itertools.product(HEURISTICS, REPLAN_POLICIES):
+        print(f"\n### Unknown terrain, horizon 10, {heuristic} heuristic, replan={policy}: "
+              "totals per map (A* = from scratch at each search)\n")  # fmt: skip
         print("| map | backend | pairs | steps A* / D* Lite | searches A* / D* Lite | A* exp "
               "| A* first | A* CPU ms | A* wall ms | LPA* exp | LPA* CPU ms | D* Lite exp "
               "| D* Lite first | D* Lite CPU ms | D* Lite wall ms | D* Lite / A* exp "
               "| D* Lite / A* CPU | D* Lite / A* wall |")  # fmt: skip
         print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
-        for r in explore_res:
-            if r["replan"] != policy:
-                continue
+        runs = [r for r in explore_res if (r["heuristic"], r["replan"]) == (heuristic, policy)]
+        for r in runs:
             a, lp, d = r["astar"], r["lpastar"], r["dstar-lite"]
             print(
                 f"| {r['map']} | {r['backend']} | {len(r['rows'])} | {a['steps']} / "
@@ -301,17 +313,19 @@ def main(argv: list[str]) -> None:
                 f"{d['expansions_vs_astar']:.1%} | {d['cpu_vs_astar']:.1%} | "
                 f"{d['time_vs_astar']:.1%} |"
             )
-        for be in BACKENDS:
-            mine = [r for r in explore_res if r["backend"] == be and r["replan"] == policy]
-            tot = {alg: sum(r[alg]["expansions"] for r in mine) for alg in ("astar", "dstar-lite")}
-            tcpu = {alg: sum(r[alg]["cpu_ms"] for r in mine) for alg in ("astar", "dstar-lite")}
-            tms = {alg: sum(r[alg]["time_ms"] for r in mine) for alg in ("astar", "dstar-lite")}
-            print(
-                f"\nAll maps, {policy}, {be}: D* Lite {tot['dstar-lite'] / tot['astar']:.1%} of "
-                f"A*'s expansions, {tcpu['dstar-lite'] / tcpu['astar']:.1%} of its CPU time, "
-                f"{tms['dstar-lite'] / tms['astar']:.1%} of its wall time "
-                f"(timing: best of {repeats[be]} per traverse)."
-            )
+        for be in sorted({r["backend"] for r in runs}):
+            mine = [r for r in runs if r["backend"] == be]
+            print(f"\nAll maps, {heuristic}, {policy}, {be} (timing: best of {repeats[be]} per "
+                  "traverse):")  # fmt: skip
+            for alg in ("lpastar", "dstar-lite"):
+                ratio = {
+                    key: sum(r[alg][key] for r in mine) / sum(r["astar"][key] for r in mine)
+                    for key in ("expansions", "cpu_ms", "time_ms")
+                }
+                print(
+                    f"- {alg}: {ratio['expansions']:.1%} of A*'s expansions, "
+                    f"{ratio['cpu_ms']:.1%} of its CPU time, {ratio['time_ms']:.1%} of its wall"
+                )
     try:
         load = " ".join(Path("/proc/loadavg").read_text().split()[:3])
     except OSError:
