@@ -33,6 +33,7 @@ from typing import Any
 import numpy as np
 import shapely
 
+from hierplan.geometry import ConvexPolygon, PolygonError
 from hierplan.grid.errors import GridQueryError
 from hierplan.grid.explore import Explorer, LearnedMap
 from hierplan.grid.occupancy import GridFrame, rasterize_window
@@ -56,6 +57,19 @@ __all__ = ["UnknownPlanner", "UnknownPlannerConfigError"]
 class UnknownPlannerConfigError(GridQueryError, ValueError):
     """A bad configuration of :class:`UnknownPlanner` (a ValueError, so the registry wraps it
     in a ``PlanningError``)."""
+
+
+#: How much closer (m) than the start already is to an obstacle the way back may go.
+_RECOVERY_ROOM = 0.01
+#: Polygonal approximation tolerance (m) of that smaller disc's C-space: the start lies only
+#: millimetres inside it.
+_RECOVERY_TOLERANCE = 0.001
+#: How many cells the search tries to start from on the way back.
+_WAYS_BACK = 3
+#: A set's vertex within this distance (m) of the chord between its neighbours counts as flat
+#: (or turning the wrong way by round-off) and is dropped: well above float32 rounding of
+#: coordinates of a few metres (1.2e-7 m).
+_FLAT = 1e-6
 
 
 def _stages() -> dict[str, float]:
@@ -134,8 +148,10 @@ class UnknownPlanner:
         #: Searches run and vertices expanded over the planner's life.
         self.searches = 0
         self.expansions = 0
-        #: Plans made from a start inside the safety margin (led back into the C-space).
+        #: Plans whose search started from a free cell near the start (a start inside the
+        #: safety margin, led back into the C-space, or in a cell the raster shuts in).
         self.recoveries = 0
+        self._last_sets: list[ConvexPolygon] = []
 
     @property
     def name(self) -> str:
@@ -154,20 +170,62 @@ class UnknownPlanner:
         x, y = cell
         return (max(0, x - k), max(0, y - k), min(nx, x + k + 1), min(ny, y + k + 1))
 
-    def _sense(self, request: PlanRequest, robot: tuple[int, int], goal: tuple[int, int]) -> Any:
-        """Rasterise the sensor square; the robot's and goal's own cells count as free."""
+    def _sense(
+        self,
+        request: PlanRequest,
+        robot: tuple[int, int],
+        goal: tuple[int, int],
+        free_robot_cell: bool = True,
+    ) -> Any:
+        """Rasterise the sensor square; the goal's own cell (and the robot's, when
+        ``free_robot_cell``) counts as free."""
         assert self.frame is not None
         win = self._window(robot)
         seen = rasterize_window(self.frame, list(request.obstacles), request.robot.radius, win)
-        for cx, cy in (robot, goal):
-            # The conservative raster may block the cell of a pose that is clear; the robot is
-            # there (or will be), so its cell is known to be passable.
+        # The conservative raster may block the cell of a pose that is clear; the robot is
+        # there (or will be), so its cell is known to be passable. Not so for a robot inside
+        # the safety margin: its cell may reach into the bare-radius obstacle, and the search
+        # then starts from a free cell nearby instead (see `_way_back`).
+        for cx, cy in (robot, goal) if free_robot_cell else (goal,):
             if win[0] <= cx < win[2] and win[1] <= cy < win[3]:
                 seen[cy - win[1], cx - win[0]] = False
         return win, seen
 
+    def _start_clearance(self, request: PlanRequest) -> float:
+        """Distance (m) from the start to the nearest obstacle or the field's edge (< 0 inside
+        an obstacle): what :meth:`World.collisions` compares with the robot radius."""
+        x, y = float(request.start[0]), float(request.start[1])
+        w, h = request.field_size
+        d = min(x, y, w - x, h - y)
+        for ob in request.obstacles:
+            d = min(d, -ob.margin((x, y)))
+        return d
+
+    def _in_margin(self, request: PlanRequest) -> bool:
+        """Whether recovery is on and the start lies inside the safety margin (closer than the
+        radius to an obstacle or the edge), so that the plan must lead it back."""
+        if self.recovery_margin <= 0.0:
+            return False
+        return self._start_clearance(request) < float(request.robot.radius)
+
+    def _near_free(self, request: PlanRequest, box: shapely.Geometry) -> shapely.Geometry:
+        """The free region (in ``box``) of a disc `_RECOVERY_ROOM` smaller than the start's
+        clearance (at most the radius, at least the bare radius): so the way back goes no
+        closer to an obstacle than the robot already is, less that room."""
+        radius = float(request.robot.radius)
+        bare = radius - self.recovery_margin
+        near = max(bare, min(radius, self._start_clearance(request)) - _RECOVERY_ROOM)
+        cs = build_cspace(
+            request.field_size,
+            list(request.obstacles),
+            near,
+            min(self.tolerance, _RECOVERY_TOLERANCE),
+        )
+        return _clipped(cs, box)
+
     def needs_replan(self, request: PlanRequest) -> bool:
-        """True when the robot entered another cell or the sensor would see something new."""
+        """True when the robot entered another cell or the sensor would see something new, or
+        when it stands inside the safety margin outside the last plan's sets."""
         if self._explorer is None or self.frame is None or self.learned is None:
             return True
         if request.problems():
@@ -179,15 +237,54 @@ class UnknownPlanner:
             return True
         if robot != self._last_cell or goal != self._explorer.goal:
             return True
-        win, seen = self._sense(request, robot, goal)
+        recover = self._in_margin(request)
+        if recover and not any(s.contains(request.start[:2], tol=1e-9) for s in self._last_sets):
+            # Tracking error carried it out of the configuration space and out of the plan:
+            # only a plan from where it stands holds it again.
+            return True
+        win, seen = self._sense(request, robot, goal, free_robot_cell=not recover)
         mine = self.learned.blocked[win[1] : win[3], win[0] : win[2]]
         return bool((seen != mine).any())
+
+    def _ways_back(
+        self,
+        win: tuple[int, int, int, int],
+        seen: Any,
+        start: tuple[float, float],
+        free: shapely.Geometry,
+        bare_free: shapely.Geometry,
+        exclude: tuple[int, int] | None = None,
+    ) -> list[tuple[tuple[int, int], tuple[float, float]]]:
+        """Cells (and their centres) where the search may start for a start the grid cannot
+        start from (inside the safety margin, or in a cell the raster shuts in), nearest
+        first: cells the conservative raster keeps free whose centre lies in the
+        configuration space and is reached from the start by a straight segment through the
+        bare-radius free space (at most `_WAYS_BACK` of them)."""
+        assert self.frame is not None
+        dx, dy = self.frame.cell_size
+        rows, cols = np.nonzero(~np.asarray(seen, dtype=bool))
+        cx = (cols + win[0] + 0.5) * dx
+        cy = (rows + win[1] + 0.5) * dy
+        d = np.hypot(cx - start[0], cy - start[1])
+        out: list[tuple[tuple[int, int], tuple[float, float]]] = []
+        for k in np.argsort(d, kind="stable")[:48]:
+            cell = (int(cols[k]) + win[0], int(rows[k]) + win[1])
+            q = (float(cx[k]), float(cy[k]))
+            if cell == exclude or not shapely.contains_xy(free, *q):
+                continue
+            if shapely.covers(bare_free, shapely.LineString([start, q])):
+                out.append((cell, q))
+                if len(out) >= _WAYS_BACK:
+                    break
+        return out
 
     def plan(self, request: PlanRequest) -> GlobalPlan:
         """Sense, replan, and build feasible sets in the sensed region.
 
-        Status ``invalid_world`` for a malformed request or a start/goal in collision,
-        ``unreachable`` when the learned map proves the goal cannot be reached, else ``ok``.
+        Status ``invalid_world`` for a malformed request or a start/goal in collision (with
+        ``recovery_margin``: a start in collision with the radius less that margin),
+        ``unreachable`` when the learned map proves the goal cannot be reached (or, from inside
+        the safety margin, no free cell is in straight reach), else ``ok``.
         """
         method = self.algorithm
         timing = _stages()
@@ -198,12 +295,29 @@ class UnknownPlanner:
             return GlobalPlan(status, message, method, timing_ms=timing, **kw)
 
         problems = request.problems()
-        if not problems:
-            problems = request.to_world().collisions()
         if problems:
             return done(STATUS_INVALID_WORLD, "; ".join(problems))
+        radius = float(request.robot.radius)
+        bare = radius - self.recovery_margin
+        world = request.to_world()
+        problems = world.collisions()
+        recover = False
+        if problems:
+            at_goal = [p for p in problems if not p.startswith("start")]
+            if at_goal or self.recovery_margin <= 0.0 or bare <= 0.0:
+                return done(STATUS_INVALID_WORLD, "; ".join(problems))
+            hard = replace(world, robot=replace(world.robot, radius=bare)).collisions()
+            if hard:
+                return done(
+                    STATUS_INVALID_WORLD,
+                    "; ".join(hard)
+                    + f" (the planned radius {radius:.3f} m less the {self.recovery_margin:.3f} m"
+                    " recovery margin): no way back into the configuration space",
+                )
+            # Inside the safety margin, clear of the bare radius: plan the way back.
+            recover = True
         frame = self._frame_for(request)
-        key = (frame, float(request.robot.radius))
+        key = (frame, radius)
         if key != self._key:
             # A new field, resolution or robot: what was learned no longer applies.
             self.frame = frame
@@ -226,22 +340,74 @@ class UnknownPlanner:
                 learned=self.learned,
             )
             self._explorer = ex
-        win, seen = self._sense(request, robot, goal)
+        win, seen = self._sense(request, robot, goal, free_robot_cell=not recover)
         ex.observe(seen, (win[0], win[1]))
-        ex.move_to(robot)
         self._last_cell = robot
+        self._last_sets = []
         t1 = time.perf_counter()
         timing["cspace"] = 1e3 * (t1 - t0)
-        before = ex.expansions
-        searches = ex.searches
-        path = ex.plan()
-        self.expansions += ex.expansions - before
-        self.searches += ex.searches - searches
-        t2 = time.perf_counter()
-        timing["search"] = 1e3 * (t2 - t1)
-        expanded = ex.expansions - before
         sx, sy = float(request.start[0]), float(request.start[1])
         gx, gy = float(request.goal[0]), float(request.goal[1])
+        dx, dy = frame.cell_size
+        box = shapely.box(win[0] * dx, win[1] * dy, win[2] * dx, win[3] * dy)
+        try:
+            free = _clipped(
+                build_cspace(request.field_size, list(request.obstacles), radius, self.tolerance),
+                box,
+            )
+            bare_free: shapely.Geometry | None = None
+            if (
+                self.recovery_margin > 0.0
+                and bare > 0.0
+                and (recover or not shapely.contains_xy(free, sx, sy))
+            ):
+                # Inside the margin, or just outside the polygonal C-space (its obstacles
+                # exceed the exact grown ones by up to `tolerance`): the first stretch is
+                # planned in the C-space of a smaller disc.
+                bare_free = self._near_free(request, box)
+        except PlanningError as exc:
+            return done(STATUS_INVALID_WORLD, f"configuration space failed: {exc}")
+        t2 = time.perf_counter()
+        timing["triangulation"] = 1e3 * (t2 - t1)
+        back: tuple[float, float] | None = None
+        t3 = time.perf_counter()
+        before = ex.expansions
+        searches = ex.searches
+        path: list[tuple[int, int]] | None = None
+        if not recover:
+            ex.move_to(robot)
+            path = ex.plan()
+        if path is None and self.recovery_margin > 0.0 and bare > 0.0:
+            # Inside the margin the search starts from a free cell nearby. So it does, too,
+            # when the conservative raster shuts the robot's own cell in (every move out of
+            # it blocked or cutting a blocked corner) although the robot is clear.
+            try:
+                if bare_free is None:
+                    bare_free = self._near_free(request, box)
+            except PlanningError as exc:
+                return done(STATUS_INVALID_WORLD, f"configuration space failed: {exc}")
+            ways = self._ways_back(
+                win, seen, (sx, sy), free, bare_free, exclude=None if recover else robot
+            )
+            if recover and not ways:
+                depth = radius - self._start_clearance(request)
+                return done(
+                    STATUS_UNREACHABLE,
+                    f"the start ({sx:.3f}, {sy:.3f}) is {depth:.3f} m inside the safety margin "
+                    "and no free cell of the sensed grid is in straight reach through the "
+                    "bare-radius free space",
+                )
+            for cell, q in ways:
+                ex.move_to(cell)
+                path = ex.plan()
+                if path is not None:
+                    back = q
+                    self.recoveries += 1
+                    break
+        self.expansions += ex.expansions - before
+        self.searches += ex.searches - searches
+        timing["search"] = 1e3 * (time.perf_counter() - t3)
+        expanded = ex.expansions - before
         if path is None:
             return done(
                 STATUS_UNREACHABLE,
@@ -257,41 +423,41 @@ class UnknownPlanner:
         mids = [frame.center(c) for c in prefix[1:-1]] if reaches_goal else [
             frame.center(c) for c in prefix[1:]
         ]  # fmt: skip
+        if back is not None:
+            mids.insert(0, back)
         end = (gx, gy) if reaches_goal else mids.pop() if mids else (sx, sy)
-        dx, dy = frame.cell_size
-        box = shapely.box(win[0] * dx, win[1] * dy, win[2] * dx, win[3] * dy)
+        t4 = time.perf_counter()
         try:
-            cs = build_cspace(
-                request.field_size, list(request.obstacles), request.robot.radius, self.tolerance
-            )
-            free = shapely.intersection(cs.free, box)
-            if isinstance(free, shapely.GeometryCollection):
-                parts = [
-                    g
-                    for g in shapely.get_parts(free)
-                    if isinstance(g, shapely.Polygon) and g.area > 0
-                ]
-                free = shapely.MultiPolygon(parts) if parts else shapely.Polygon()
-            t3 = time.perf_counter()
-            timing["triangulation"] = 1e3 * (t3 - t2)
+            region = free
+            if bare_free is not None:
+                # A patch of the bare-radius free space around the start, reaching past the
+                # first waypoint: the first set(s) hold the start and overlap the next ones.
+                first = mids[0] if mids else end
+                reach = min(math.hypot(first[0] - sx, first[1] - sy), 4.0 * dx) + 0.5 * dx
+                patch = shapely.intersection(
+                    bare_free, shapely.Point(sx, sy).buffer(reach, quad_segs=8)
+                )
+                region = _polygonal(shapely.union(free, patch))
             # The path runs through cells clear of the exact grown obstacles; the C-space's
             # polygonal ones are up to `tolerance` larger, so a path hugging an obstacle may
             # graze them by that much.
             sets = feasible_sets_along_path(
-                free,
+                region,
                 np.array(mids).reshape(-1, 2),
                 (sx, sy),
                 end,
                 grow=self.grow_sets,
                 tolerance=2.0 * self.tolerance,
             )
+            sets = [_strictly_convex(x) for x in sets]
         except PlanningError as exc:
             return done(STATUS_INVALID_WORLD, f"feasible sets failed: {exc}", expanded=expanded)
-        timing["feasible_sets"] = 1e3 * (time.perf_counter() - t2)
+        timing["feasible_sets"] = 1e3 * (time.perf_counter() - t4)
         waypoints = np.array([(sx, sy), *mids, end], dtype=np.float64)
         keep = np.concatenate([[True], np.hypot(*np.diff(waypoints, axis=0).T) > 0])
         waypoints = waypoints[keep]
         length = float(np.hypot(*np.diff(waypoints, axis=0).T).sum()) if len(waypoints) > 1 else 0.0
+        self._last_sets = list(sets)
         return done(
             STATUS_OK,
             "",
@@ -300,6 +466,53 @@ class UnknownPlanner:
             path_length=length,
             expanded=expanded,
         )
+
+
+def _strictly_convex(p: ConvexPolygon) -> ConvexPolygon:
+    """``p`` without its (nearly) flat vertices, so that it stays a valid convex polygon when
+    its vertices go out as float32 (``hierplan_msgs/ConvexPolygon`` carries Point32) and the
+    rhc_planner validates it with :meth:`ConvexPolygon.from_vertices`.
+
+    Algorithm A's hulls keep vertices between two nearly collinear edges (many next to the
+    recovery patch, whose boundary runs a few millimetres from the C-space's); rounded to
+    float32 such a vertex can turn the wrong way (seen in a closed-loop run: the plan was
+    refused as "not convex"). A vertex within `_FLAT` m of the chord between its neighbours
+    is dropped, which moves the set's boundary by at most that much.
+
+    Raises:
+        PlanningError: the set is not a valid convex polygon.
+    """
+    v = np.asarray(p.vertices, dtype=np.float64)
+    while v.shape[0] > 3:
+        prev, nxt = np.roll(v, 1, axis=0), np.roll(v, -1, axis=0)
+        chord = nxt - prev
+        length = np.hypot(chord[:, 0], chord[:, 1])
+        # Distance of each vertex from the chord of its neighbours (> 0: convex, ccw).
+        cross = chord[:, 0] * (v[:, 1] - prev[:, 1]) - chord[:, 1] * (v[:, 0] - prev[:, 0])
+        height = -cross / np.where(length > 0.0, length, 1.0)
+        i = int(np.argmin(height))
+        if height[i] > _FLAT:
+            break
+        v = np.delete(v, i, axis=0)
+    try:
+        return ConvexPolygon.from_vertices(v)
+    except PolygonError as exc:
+        raise PlanningError(f"a feasible set is not convex: {exc}") from exc
+
+
+def _polygonal(g: shapely.Geometry) -> shapely.Geometry:
+    """``g`` without its lower-dimensional parts (lines, points of a GeometryCollection)."""
+    if isinstance(g, shapely.Polygon | shapely.MultiPolygon):
+        return g
+    parts = [p for p in shapely.get_parts(g) if isinstance(p, shapely.Polygon) and p.area > 0]
+    if not parts:
+        return shapely.Polygon()
+    return parts[0] if len(parts) == 1 else shapely.MultiPolygon(parts)
+
+
+def _clipped(cs: Any, box: shapely.Geometry) -> shapely.Geometry:
+    """The free region of the C-space ``cs`` inside the sensed ``box``."""
+    return _polygonal(shapely.intersection(cs.free, box))
 
 
 def _factory(**config: Any) -> UnknownPlanner:

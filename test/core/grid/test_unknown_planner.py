@@ -2,13 +2,22 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 import shapely
+import shapely.ops
 
 from hierplan.geometry import ConvexPolygon
 from hierplan.grid import UnknownPlanner
-from hierplan.planning import PlanningError, PlanRequest, available_planners, make_planner
+from hierplan.planning import (
+    PlanningError,
+    PlanRequest,
+    available_planners,
+    build_cspace,
+    make_planner,
+)
 from hierplan.world import load_world
 
 
@@ -153,3 +162,229 @@ def test_start_whose_cell_the_raster_blocks() -> None:
     plan = UnknownPlanner().plan(_request(world, (0.355, 0.3, 0.0)))
     assert plan.status == "ok", plan.message
     assert len(plan.feasible_sets) >= 1
+
+
+# -- A start inside the safety margin (tracking error): the way back into the C-space --------
+
+#: The graph plans for the robot radius plus this safety margin.
+MARGIN = 0.02
+
+
+def _margin_request(world, start, goal=None):  # type: ignore[no-untyped-def]
+    grown = replace(world.robot, radius=world.robot.radius + MARGIN)
+    return PlanRequest(
+        field_size=world.field_size,
+        robot=grown,
+        obstacles=world.obstacles,
+        start=start,
+        goal=world.goal if goal is None else goal,
+    )
+
+
+def _clearance(world, p) -> float:  # type: ignore[no-untyped-def]
+    return min(-ob.margin(p) for ob in world.obstacles)
+
+
+def _into_margin(world, corner, depth: float) -> tuple[float, float, float]:  # type: ignore[no-untyped-def]
+    """The point ``depth`` m inside the margin (clearance radius + MARGIN - depth) from the
+    obstacle nearest to ``corner``, on the line from that obstacle through ``corner``."""
+    p = shapely.Point(corner)
+    ob = min(world.obstacles, key=lambda o: shapely.Polygon(o.vertices).distance(p))
+    q = np.array(shapely.ops.nearest_points(shapely.Polygon(ob.vertices), p)[0].coords[0])
+    n = (np.array(corner) - q) / np.linalg.norm(np.array(corner) - q)
+    s = q + n * (world.robot.radius + MARGIN - depth)
+    return (float(s[0]), float(s[1]), 0.0)
+
+
+# The two corners of the paper's unknown scenario where tracking error carried the robot 4-5 mm
+# into the 0.02 m margin in the closed loop (README).
+CORNERS = [(0.83, 1.03), (2.13, 1.69)]
+
+
+@pytest.mark.parametrize("corner", CORNERS)
+@pytest.mark.parametrize("depth", [0.005, 0.015])
+def test_start_inside_the_margin_is_led_back(corner: tuple[float, float], depth: float) -> None:
+    world = load_world("paper_unknown")
+    r = world.robot.radius
+    start = _into_margin(world, corner, depth)
+    assert _clearance(world, start[:2]) == pytest.approx(r + MARGIN - depth, abs=1e-9)
+    planner = UnknownPlanner(recovery_margin=MARGIN)
+    # Without the recovery the same start is refused (the old behaviour).
+    refused = UnknownPlanner().plan(_margin_request(world, start))
+    assert refused.status == "invalid_world"
+    assert "inside obstacle" in refused.message
+    plan = planner.plan(_margin_request(world, start))
+    assert plan.status == "ok", plan.message
+    assert planner.recoveries == 1
+    first = plan.feasible_sets[0]
+    assert first.contains(start[:2], tol=0.0), "the first set does not hold the start"
+    assert np.allclose(plan.waypoints[0], start[:2])
+    for a, b in zip(plan.feasible_sets, plan.feasible_sets[1:], strict=False):
+        assert shapely.Polygon(a.vertices).intersection(shapely.Polygon(b.vertices)).area > 0
+    for s in plan.feasible_sets:
+        poly = shapely.Polygon(s.vertices)
+        for ob in world.obstacles:
+            # Every set is clear by the bare radius, and the way back comes no closer to an
+            # obstacle than the start less 1 cm.
+            d = poly.distance(shapely.Polygon(ob.vertices))
+            assert d >= r - 1e-3
+            assert d >= r + MARGIN - depth - 0.01 - 1e-3
+    for s in plan.feasible_sets:
+        # Still convex as the FeasibleSetArray carries it (float32 vertices).
+        ConvexPolygon.from_vertices(s.vertices.astype(np.float32))
+    # The second waypoint (a free cell) is back in the configuration space.
+    assert _clearance(world, plan.waypoints[1]) >= r + MARGIN
+    learned = planner.learned
+    # Drive on along the plans: the goal is reached, on the same learned map.
+    pose = (float(plan.waypoints[1][0]), float(plan.waypoints[1][1]), 0.0)
+    for _ in range(200):
+        plan = planner.plan(_margin_request(world, pose))
+        assert plan.status == "ok", plan.message
+        if len(plan.waypoints) == 2 and np.allclose(plan.waypoints[-1], world.goal):
+            break
+        pose = (float(plan.waypoints[1][0]), float(plan.waypoints[1][1]), 0.0)
+    else:
+        pytest.fail("did not reach the goal in 200 plans")
+    assert planner.learned is learned  # the radius key did not change: nothing was reset
+    assert planner.recoveries == 1
+
+
+@pytest.mark.parametrize("corner", CORNERS)
+def test_start_inside_the_bare_obstacle_is_refused(corner: tuple[float, float]) -> None:
+    world = load_world("paper_unknown")
+    start = _into_margin(world, corner, MARGIN + 0.002)  # 2 mm closer than the bare radius
+    planner = UnknownPlanner(recovery_margin=MARGIN)
+    plan = planner.plan(_margin_request(world, start))
+    assert plan.status == "invalid_world"
+    assert "inside obstacle" in plan.message
+    assert "no way back into the configuration space" in plan.message
+    assert planner.recoveries == 0
+
+
+def test_the_robot_cell_is_not_a_shortcut_from_inside_the_margin() -> None:
+    # Deep in the margin (15 mm) at the first corner: the robot's own cell reaches into the
+    # bare-radius obstacle, so the search must not run through it; the plan is still fine.
+    world = load_world("paper_unknown")
+    start = _into_margin(world, CORNERS[0], 0.015)
+    planner = UnknownPlanner(recovery_margin=MARGIN)
+    plan = planner.plan(_margin_request(world, start))
+    assert plan.status == "ok", plan.message
+    line = shapely.LineString(plan.waypoints)
+    for ob in world.obstacles:
+        assert line.distance(shapely.Polygon(ob.vertices)) >= world.robot.radius
+
+
+def test_needs_replan_inside_the_margin_outside_the_sets() -> None:
+    world = load_world("paper_unknown")
+    planner = UnknownPlanner(recovery_margin=MARGIN)
+    start = _into_margin(world, CORNERS[1], 0.005)
+    plan = planner.plan(_margin_request(world, start))
+    assert plan.status == "ok", plan.message
+    # Where it stands: held by the plan, nothing new seen.
+    assert not planner.needs_replan(_margin_request(world, start))
+    # A pose in the same cell, in the margin, outside every set of the plan: replan.
+    assert planner.frame is not None
+    cell = planner.frame.cell_of(start[:2])
+    outside = None
+    for depth in np.linspace(0.005, 0.019, 15):
+        p = _into_margin(world, CORNERS[1], float(depth))
+        if planner.frame.cell_of(p[:2]) == cell and not any(
+            s.contains(p[:2], tol=1e-9) for s in plan.feasible_sets
+        ):
+            outside = p
+            break
+    assert outside is not None  # deeper in the margin than the plan's sets reach
+    assert planner.needs_replan(_margin_request(world, outside))
+    # And the plan from there holds it.
+    again = planner.plan(_margin_request(world, outside))
+    assert again.status == "ok", again.message
+    assert again.feasible_sets[0].contains(outside[:2], tol=0.0)
+
+
+def test_start_just_outside_the_polygonal_cspace() -> None:
+    # Clear of the exact grown obstacle (by 1 mm) but inside its polygonal outer approximation
+    # (which exceeds it by up to `tolerance` at its corners): a valid start.
+    world = load_world("paper_unknown")
+    R = world.robot.radius + MARGIN
+    cs = build_cspace(world.field_size, list(world.obstacles), R)
+    found = None
+    for ob in world.obstacles:
+        for v in ob.vertices:
+            for a in np.linspace(0.0, 2.0 * np.pi, 720, endpoint=False):
+                p = v + (R + 1e-3) * np.array([np.cos(a), np.sin(a)])
+                if _clearance(world, p) >= R + 1e-4 and not shapely.contains_xy(cs.free, *p):
+                    edge = min(p[0], p[1], world.field_size[0] - p[0], world.field_size[1] - p[1])
+                    if edge > R + 0.05:
+                        found = p
+                        break
+            if found is not None:
+                break
+        if found is not None:
+            break
+    assert found is not None
+    start = (float(found[0]), float(found[1]), 0.0)
+    for margin in (0.0, MARGIN):
+        plan = UnknownPlanner(recovery_margin=margin).plan(_margin_request(world, start))
+        assert plan.status == "ok", (margin, plan.message)
+        # The first set holds the start (within the set construction's tolerance without the
+        # recovery, exactly with it).
+        tol = 0.0 if margin else 2.0 * 0.005
+        assert plan.feasible_sets[0].contains(start[:2], tol=tol)
+
+
+def test_bad_recovery_margin() -> None:
+    for bad in (-0.01, float("nan"), True, "0.02"):
+        with pytest.raises(PlanningError, match="recovery_margin"):
+            make_planner("unknown", recovery_margin=bad)
+
+
+VERTICES_OF_A_REJECTED_SET = [
+    [0.8247330784797668, 0.8082758784294128],
+    [0.8757842183113098, 0.778801441192627],
+    [0.8321751356124878, 1.0525611639022827],
+    [0.8195055723190308, 1.0398916006088257],
+    [0.8008870482444763, 1.021273136138916],
+]
+
+
+def test_sets_are_strictly_convex() -> None:
+    # Set 0 of a recovery plan in a closed-loop run (camera obstacles), as the rhc_planner
+    # received it (float32): its vertex at (0.8195, 1.0399) lies between two nearly collinear
+    # edges and, rounded, turns the wrong way by 1.6e-6 rad, so ConvexPolygon.from_vertices
+    # (the rhc_planner's check of every set) refused the plan. The planner drops such vertices.
+    from hierplan.geometry import PolygonError
+    from hierplan.grid.unknown_planner import _strictly_convex
+
+    v = np.array(VERTICES_OF_A_REJECTED_SET)
+    with pytest.raises(PolygonError, match="not convex"):
+        ConvexPolygon.from_vertices(v)
+    raw = ConvexPolygon(vertices=v, A=np.zeros((5, 2)), b=np.zeros(5))
+    fixed = _strictly_convex(raw)
+    assert fixed.vertices.shape == (4, 2)
+    a, b = shapely.Polygon(v), shapely.Polygon(fixed.vertices)
+    assert a.symmetric_difference(b).area < 1e-9
+    ConvexPolygon.from_vertices(fixed.vertices.astype(np.float32))
+    ok = ConvexPolygon.from_vertices([[0, 0], [1, 0], [1, 1], [0, 1]])
+    assert np.allclose(_strictly_convex(ok).vertices, ok.vertices)
+
+
+def test_recovery_sets_survive_float32() -> None:
+    # Starts scattered around the two corners, inside the margin and just outside it: every
+    # set of every plan stays a valid convex polygon with float32 vertices.
+    world = load_world("paper_unknown")
+    rng = np.random.default_rng(1)
+    planned = 0
+    for k in range(60):
+        c = np.array(CORNERS[k % 2]) + rng.normal(0.0, 0.015, 2)
+        clr = _clearance(world, c)
+        if not (world.robot.radius + 0.002 < clr < world.robot.radius + MARGIN + 0.006):
+            continue
+        plan = UnknownPlanner(recovery_margin=MARGIN).plan(
+            _margin_request(world, (float(c[0]), float(c[1]), 0.0))
+        )
+        assert plan.status == "ok", plan.message
+        assert plan.feasible_sets[0].contains(c, tol=0.0)
+        for s in plan.feasible_sets:
+            ConvexPolygon.from_vertices(s.vertices.astype(np.float32))
+        planned += 1
+    assert planned >= 20
