@@ -27,9 +27,14 @@ the global_planner replans from where the robot stands) and, when there is room,
 one stopped wheel inside the feasible set holding the robot (:func:`plan_pivot`,
 :meth:`RhcPlannerNode._check_stuck`).
 
-Callback groups: subscriptions, the solves (pose wake-up and timer) and the command timer each
-have their own mutually exclusive group, so on run_node's MultiThreadedExecutor a solve never
-starves the pose subscription or the 50 Hz commands, and two solves never overlap.
+Threads: the solves run in the node's own solver thread (:meth:`RhcPlannerNode._solver_loop`),
+woken by each new pose and by the ``period`` timer; the subscriptions and the 50 Hz command
+timer run on a single-threaded executor beside it. So a solve never starves the pose
+subscription or the commands (CasADi releases the GIL while it solves), two solves never
+overlap, and a pose reaches the solver without a second executor dispatch. (rclpy's
+MultiThreadedExecutor, with a callback group per role, did the same at a higher CPU cost in its
+spin loop.) An unexpected error in the solver thread stops the wheels and is raised in the
+executor, so the process fails as it would from a callback.
 """
 
 from __future__ import annotations
@@ -48,7 +53,6 @@ from rcl_interfaces.msg import (
     ParameterType,
     SetParametersResult,
 )
-from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.node import Node
 
 from hierplan.errors import HierplanError
@@ -318,31 +322,21 @@ class RhcPlannerNode(Node):
         self._rebuild = True
         self._planner: RecedingHorizonPlanner | None = None
         self.status = StatusPublisher(self)
-        self._sub_group = MutuallyExclusiveCallbackGroup()
-        self._solve_group = MutuallyExclusiveCallbackGroup()
-        self._cmd_group = MutuallyExclusiveCallbackGroup()
-        self.create_subscription(
-            FeasibleSetArray,
-            "feasible_sets",
-            self._on_sets,
-            LATCHED,
-            callback_group=self._sub_group,
-        )
-        self.create_subscription(
-            PoseStamped, "robot_pose", self._on_pose, POSE, callback_group=self._sub_group
-        )
+        self.create_subscription(FeasibleSetArray, "feasible_sets", self._on_sets, LATCHED)
+        self.create_subscription(PoseStamped, "robot_pose", self._on_pose, POSE)
         self._traj_pub = self.create_publisher(BSplineTrajectory, "trajectory", TRAJECTORY)
         self._cmd_pub = self.create_publisher(WheelSpeeds, "wheel_speeds", COMMAND)
-        self._solve_timer = self.create_timer(
-            self._p("period"), self._on_solve_timer, callback_group=self._solve_group
-        )
-        # A new pose triggers this guard condition; its callback shares the solve group with
-        # the timer, so solves never overlap and a pose arriving during a solve is taken (the
-        # newest one) as soon as the running solve ends.
-        self._wake = self.create_guard_condition(self._on_wake, callback_group=self._solve_group)
-        self._cmd_timer = self.create_timer(
-            1.0 / self._p("command_rate"), self._on_command, callback_group=self._cmd_group
-        )
+        # The solver thread (see _solver_loop) waits for a wake-up: a new pose ("pose") or the
+        # period timer's tick ("tick"); a pose arriving during a solve is taken (the newest
+        # one) as soon as the running solve ends.
+        self._wake_cv = threading.Condition()
+        self._wakes: set[str] = set()
+        self._closing = False
+        self._solve_timer = self.create_timer(self._p("period"), self._on_period)
+        self._cmd_timer = self.create_timer(1.0 / self._p("command_rate"), self._on_command)
+        # An unexpected error in the solver thread is raised again in the executor by this.
+        self._solver_error: BaseException | None = None
+        self._error_gc = self.create_guard_condition(self._raise_solver_error)
         # Recovery (see _check_stuck): since when every solve failed with the wheels stopped,
         # and the pivot in progress: (pivot, start pose, start time, speed, time limit).
         self._last_wheels = (0.0, 0.0)
@@ -351,6 +345,8 @@ class RhcPlannerNode(Node):
         self._replan_pub = self.create_publisher(PlannerStatus, "replan_request", COMMAND)
         self._halted_reason: tuple[int, str] | None = (PlannerStatus.NO_PLAN, "no plan yet")
         self.status.set(PlannerStatus.NO_PLAN, "waiting for feasible_sets")
+        self._solver = threading.Thread(target=self._solver_loop, name="rhc_solver", daemon=True)
+        self._solver.start()
 
     # -- parameters ----------------------------------------------------------------------------
 
@@ -414,7 +410,7 @@ class RhcPlannerNode(Node):
             self._pose_stamp_msg = msg.header.stamp
             self._pose_seq += 1
         if self._p("solve_on_pose"):
-            self._wake.trigger()
+            self._wake("pose")
 
     def _on_sets(self, msg: FeasibleSetArray) -> None:
         if msg.status != FeasibleSetArray.STATUS_OK or not msg.sets:
@@ -446,6 +442,55 @@ class RhcPlannerNode(Node):
             self._planner.halt()
         self._halted_reason = (code, message)
         self.status.set(code, message)
+
+    def _wake(self, why: str) -> None:
+        with self._wake_cv:
+            self._wakes.add(why)
+            self._wake_cv.notify()
+
+    def _on_period(self) -> None:
+        self._wake("tick")
+
+    def _solver_loop(self) -> None:
+        """The solver thread: on each wake-up, the pose-driven solve (:meth:`_on_wake`) and/or
+        the period's checks (:meth:`_on_solve_timer`), one at a time, until the node closes."""
+        while True:
+            with self._wake_cv:
+                while not self._wakes and not self._closing:
+                    self._wake_cv.wait()
+                if self._closing:
+                    return
+                wakes, self._wakes = self._wakes, set()
+            try:
+                if "pose" in wakes:
+                    self._on_wake()
+                if "tick" in wakes:
+                    self._on_solve_timer()
+            except Exception as exc:
+                self._fail(exc)
+                return
+
+    def _fail(self, exc: Exception) -> None:
+        """An unexpected error in the solver thread: stop the wheels, report it, and raise it
+        in the executor (the node then ends as from a failing callback)."""
+        self.get_logger().fatal(f"solver thread failed: {exc!r}")
+        try:
+            self._halt(PlannerStatus.SOLVER_FAILED, f"internal error: {exc!r}")
+            self.publish_wheels(0.0, 0.0)
+        finally:
+            self._solver_error = exc
+            self._error_gc.trigger()
+
+    def _raise_solver_error(self) -> None:
+        if self._solver_error is not None:
+            raise self._solver_error
+
+    def _close_solver(self) -> None:
+        with self._wake_cv:
+            self._closing = True
+            self._wake_cv.notify()
+        if self._solver.is_alive() and self._solver is not threading.current_thread():
+            self._solver.join(timeout=10.0)
 
     def _on_wake(self) -> None:
         """A new pose arrived: solve from the newest one, unless it was solved already or the
@@ -507,9 +552,7 @@ class RhcPlannerNode(Node):
                 return
             if abs(self._solve_timer.timer_period_ns * 1e-9 - self._p("period")) > 1e-9:
                 self._solve_timer.cancel()
-                self._solve_timer = self.create_timer(
-                    self._p("period"), self._on_solve_timer, callback_group=self._solve_group
-                )
+                self._solve_timer = self.create_timer(self._p("period"), self._on_period)
             new_plan = plan is not None
         planner = self._planner
         if plan is None:
@@ -779,8 +822,14 @@ class RhcPlannerNode(Node):
         self._last_wheels = (msg.left, msg.right)
         self._cmd_pub.publish(msg)
 
+    def destroy_node(self) -> None:
+        """Stop the solver thread, then destroy the node."""
+        self._close_solver()
+        super().destroy_node()
+
     def on_shutdown(self) -> None:
-        """Leave the robot stopped."""
+        """Stop the solver thread and leave the robot stopped."""
+        self._close_solver()
         try:
             for _ in range(3):
                 self.publish_wheels(0.0, 0.0)
@@ -791,7 +840,7 @@ class RhcPlannerNode(Node):
 
 def main(args: list[str] | None = None) -> None:
     """Entry point of ``ros2 run hierplan_mid rhc_planner``."""
-    run_node(RhcPlannerNode, args, threads=3)
+    run_node(RhcPlannerNode, args, threads=1)  # the solves have their own thread
 
 
 if __name__ == "__main__":

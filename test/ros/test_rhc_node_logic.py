@@ -89,3 +89,33 @@ def test_grid_waypoints_collapse_and_the_first_target_is_ahead() -> None:
     # A funnel path's corners (far off the chords) survive the tolerance.
     corners = [(0.25, 0.25), (1.0, 0.9), (2.0, 1.0), (3.4, 2.19)]
     assert condition_waypoints(corners, 0.03, 0.0) == corners
+
+
+def test_an_error_in_the_solver_thread_stops_the_wheels_and_fails_the_spin(node: Any) -> None:
+    """The solves run in the node's own thread: a bug there must not leave the robot driving
+    on its last command with nobody noticing. The wheels get a stop, the status says so, and
+    the error comes out of the executor's spin (the process would end as from a callback)."""
+    import time
+
+    from rclpy.executors import SingleThreadedExecutor
+
+    from hierplan_msgs.msg import PlannerStatus
+
+    def broken() -> None:
+        raise RuntimeError("boom")
+
+    node._last_wheels = (0.1, 0.1)
+    node._on_wake = broken
+    node._wake("pose")
+    node._solver.join(timeout=10.0)
+    assert not node._solver.is_alive()
+    assert node._last_wheels == (0.0, 0.0)
+    assert node.status._last[0] == PlannerStatus.SOLVER_FAILED
+    assert "boom" in node.status._last[1]
+    ex = SingleThreadedExecutor()
+    ex.add_node(node)
+    deadline = time.monotonic() + 10.0
+    with pytest.raises(RuntimeError, match="boom"):
+        while time.monotonic() < deadline:
+            ex.spin_once(timeout_sec=0.1)
+    ex.remove_node(node)
