@@ -56,6 +56,10 @@ _USABLE = (
     "Solved_To_Acceptable_Level",
 )
 
+#: How much closer than the radius (m) the robot may already stand to an obstacle for piece 0
+#: to start there (integration and pose noise in the loop); a start closer still is infeasible.
+_START_SLACK = 5e-3
+
 
 @dataclass(frozen=True)
 class MonolithicResult:
@@ -303,27 +307,31 @@ class MonolithicOCP:
         rows = (np.arange(max(1, n_obs))[:, None] * traj.basis.pieces + old_j[None, :]).ravel()
         if rows.max() >= Hold.shape[0] or traj.basis.pieces != N:
             return None
-        return Hold[rows].copy()
+        out: FloatArray = Hold[rows].copy()
+        return out
 
     def _check_lines(
         self, st: _MonoStructure, cp: FloatArray, H: FloatArray, r0: FloatArray
     ) -> str:
-        """The separation proof of the solution: empty when every piece's control points are at
-        least the radius (``r0`` for piece 0) beyond a line with every obstacle vertex behind it."""
+        """The separation proof of the solution: empty when, along the direction of each
+        solved line, every control point of every piece lies at least the radius (``r0`` for
+        piece 0) beyond the obstacle's furthest vertex -- by the convex-hull property the whole
+        piece then keeps that distance. Exact for the solved directions, so the solver's
+        tolerance on ``|a| <= 1`` and on the offsets does not matter."""
         tol = 1e-6
         r, N = self.world.robot.radius, st.N
         for o, poly in enumerate(self.world.obstacles):
             for j in range(N):
-                a, c = H[o * N + j, :2], H[o * N + j, 2]
+                a = H[o * N + j, :2]
                 norm = float(np.hypot(*a))
-                if norm > 1.0 + tol:
-                    return f"separating line {o},{j} has |a| = {norm:.4f} > 1"
-                if float(np.max(poly.vertices @ a)) - c > tol:
-                    return f"obstacle {o} is not behind its line of piece {j}"
+                if not norm > 1e-9:
+                    return f"separating line {o},{j} has no direction"
+                u = a / norm
                 pts = cp[list(st.basis.support(j))]
+                gap = float(np.min(pts @ u)) - float(np.max(poly.vertices @ u))
                 rr = float(r0[o]) if j == 0 else r
-                if float(np.min(pts @ a)) - c - rr < -tol:
-                    return f"piece {j} comes closer than the radius to obstacle {o}"
+                if gap < rr - tol:
+                    return f"piece {j} is not separated from obstacle {o} by the radius"
         return ""
 
     def solve_state(
@@ -363,7 +371,9 @@ class MonolithicOCP:
         r = self.world.robot.radius
         r0 = np.full(max(1, len(obs)), r)
         for o, poly in enumerate(obs):
-            r0[o] = min(r, float(_distances(poly, p0[None, :])[0]) - 1e-6)
+            d0 = float(_distances(poly, p0[None, :])[0])
+            if r - _START_SLACK <= d0 < r:
+                r0[o] = d0 - 1e-6
         acc = np.zeros(2) if state.accel is None else np.asarray(state.accel, dtype=np.float64)
         soft = cfg.continuity_weight > 0
         vprev = 0.0 if state.speed is None else float(np.clip(state.speed, st.vmin, st.umax))
