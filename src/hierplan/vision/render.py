@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 from numpy.typing import NDArray
+from scipy.special import ndtri
 
 from hierplan.vision.calibration import Calibration
 from hierplan.vision.errors import VisionError
@@ -26,6 +27,10 @@ __all__ = ["RenderOptions", "Renderer", "render_frame"]
 
 ImageU8 = NDArray[np.uint8]
 _SHIFT = 4  # fixed-point bits of cv2.fillPoly coordinates (1/16 px)
+
+
+#: Uniform draws per noise sample: 2^16 quantiles of the noise distribution.
+_NOISE_LEVELS = 1 << 16
 
 
 @dataclass(frozen=True)
@@ -68,7 +73,8 @@ class Renderer:
     """Renders a world's field as seen through ``calibration``, with the robot at any pose.
 
     The static layer (floor and obstacles) is drawn once; each frame only redraws the robot's
-    neighbourhood, so a 320 x 240 frame takes about a millisecond plus the noise.
+    neighbourhood, so a 320 x 240 frame takes about half a millisecond, 1.8 ms with noise 2 and
+    blur 0.7 (CPU, this machine).
     """
 
     def __init__(
@@ -109,6 +115,12 @@ class Renderer:
         ramp = (u - cu) * ca + (v - cv) * sa
         ramp /= max(float(np.abs(ramp).max()), 1e-9)
         self._gain = (1.0 + self.options.lighting * ramp)[:, :, None].astype(np.float32)
+        # Sensor noise by inverse transform: entry k is the (k + 1/2) / 2^16 quantile of
+        # N(0, noise^2) rounded to a grey level, indexed by uniform 16-bit draws. This is
+        # round(N(0, noise^2)) with the tails beyond 4.3 standard deviations cut, at about a
+        # fifth of the CPU of drawing floats (render with noise 2 and blur 0.7 at 320 x 240: 5.3 ms -> 1.8 ms CPU here).
+        q = (np.arange(_NOISE_LEVELS, dtype=np.float64) + 0.5) / _NOISE_LEVELS
+        self._noise_table = np.round(self.options.noise * ndtri(q)).astype(np.int16)
 
     def _to_canvas(self, xy: Sequence[Sequence[float]] | NDArray[np.float64]) -> NDArray[np.int32]:
         uv = self.calibration.world_to_pixel(np.asarray(xy, dtype=np.float64))
@@ -168,15 +180,21 @@ class Renderer:
         o = self.options
         if o.lighting == 0 and o.blur == 0 and o.noise == 0:
             return img
-        f = img.astype(np.float32)
         if o.lighting > 0:
-            f *= self._gain
-        if o.blur > 0:
-            f = np.asarray(cv2.GaussianBlur(f, (0, 0), o.blur), dtype=np.float32)
-        if o.noise > 0:
-            gen = rng if rng is not None else np.random.default_rng()
-            f += gen.standard_normal(f.shape, dtype=np.float32) * np.float32(o.noise)
-        out: ImageU8 = np.clip(f + 0.5, 0, 255).astype(np.uint8)
+            f = img.astype(np.float32) * self._gain
+            if o.blur > 0:
+                f = np.asarray(cv2.GaussianBlur(f, (0, 0), o.blur), dtype=np.float32)
+            base: ImageU8 = np.clip(f + 0.5, 0, 255).astype(np.uint8)
+        elif o.blur > 0:
+            base = np.asarray(cv2.GaussianBlur(img, (0, 0), o.blur), dtype=np.uint8)
+        else:
+            base = img
+        if o.noise == 0:
+            return base
+        gen = rng if rng is not None else np.random.default_rng()
+        draws = gen.integers(0, _NOISE_LEVELS, size=base.shape, dtype=np.uint16)
+        noisy = base.astype(np.int16) + np.take(self._noise_table, draws)
+        out: ImageU8 = np.clip(noisy, 0, 255).astype(np.uint8)
         return out
 
 

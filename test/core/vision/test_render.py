@@ -60,6 +60,37 @@ def test_degradations_and_seed(world: World) -> None:
     assert 3.0 < flat.std() < 5.0
 
 
+def test_noise_is_rounded_gaussian_and_blur_matches_the_float_reference(world: World) -> None:
+    """The noise is round(N(0, noise^2)) (drawn by inverse transform from 16-bit uniforms):
+    zero mean, the standard deviation of a rounded Gaussian, symmetric, tails cut only beyond
+    4.3 sigma; the blur (no lighting: done on the 8-bit image) is within a grey level of a
+    float Gaussian blur of the clean frame."""
+    import cv2
+    from scipy.special import ndtr
+
+    cal = default_calibration(world.field_size)
+    r = Renderer(world, cal, RenderOptions(noise=4.0))
+    clean = r.clean(None).astype(np.int16)
+    d = np.concatenate(
+        [
+            (r.render(None, np.random.default_rng(k)) - clean)[20:220, 20:300].ravel()
+            for k in range(3)
+        ]
+    )
+    flat = clean[20:220, 20:300].ravel()
+    d = d[np.tile((flat > 20) & (flat < 235), 3)].astype(float)  # no clipping at 0 or 255
+    assert abs(d.mean()) < 0.02
+    assert d.std() == pytest.approx(np.sqrt(16.0 + 1.0 / 12.0), rel=0.02)
+    assert np.mean(d > 0) == pytest.approx(np.mean(d < 0), abs=0.01)
+    assert np.mean(np.abs(d) > 8) == pytest.approx(2 * ndtr(-8.5 / 4.0), abs=0.003)  # |z| > 2.125
+    assert np.abs(d).max() <= np.ceil(4.33 * 4.0)
+    blurred = Renderer(world, cal, RenderOptions(blur=1.0)).render((1.0, 1.0, 0.4))
+    ref = cv2.GaussianBlur(r.clean((1.0, 1.0, 0.4)).astype(np.float32), (0, 0), 1.0)
+    err = np.abs(blurred.astype(np.float32) - ref)
+    assert err.max() <= 1.0  # OpenCV's 8-bit blur: fixed-point kernel, then rounding
+    assert err.mean() < 0.05
+
+
 def test_robot_outside_the_image_renders_the_field(world: World) -> None:
     cal = default_calibration(world.field_size)
     r = Renderer(world, cal)
