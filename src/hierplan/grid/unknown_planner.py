@@ -48,8 +48,10 @@ from hierplan.planning import (
     PlanRequest,
     build_cspace,
     feasible_sets_along_path,
+    feasible_sets_inflated,
     register_planner,
 )
+from hierplan.planning.cspace import CSpace
 
 __all__ = ["UnknownPlanner", "UnknownPlannerConfigError"]
 
@@ -64,6 +66,8 @@ _RECOVERY_ROOM = 0.01
 #: Polygonal approximation tolerance (m) of that smaller disc's C-space: the start lies only
 #: millimetres inside it.
 _RECOVERY_TOLERANCE = 0.001
+#: Least overlap (m^2) of the way back's last set with the plan's first.
+_MIN_OVERLAP = 1e-6
 #: How many cells the search tries to start from on the way back.
 _WAYS_BACK = 3
 #: A set's vertex within this distance (m) of the chord between its neighbours counts as flat
@@ -208,20 +212,70 @@ class UnknownPlanner:
             return False
         return self._start_clearance(request) < float(request.robot.radius)
 
-    def _near_free(self, request: PlanRequest, box: shapely.Geometry) -> shapely.Geometry:
-        """The free region (in ``box``) of a disc `_RECOVERY_ROOM` smaller than the start's
-        clearance (at most the radius, at least the bare radius): so the way back goes no
-        closer to an obstacle than the robot already is, less that room."""
+    def _near_cspace(self, request: PlanRequest) -> CSpace:
+        """The C-space of a disc `_RECOVERY_ROOM` smaller than the start's clearance (at most
+        the radius, at least the bare radius): the way back goes no closer to an obstacle
+        than the robot already is, less that room."""
         radius = float(request.robot.radius)
         bare = radius - self.recovery_margin
         near = max(bare, min(radius, self._start_clearance(request)) - _RECOVERY_ROOM)
-        cs = build_cspace(
+        return build_cspace(
             request.field_size,
             list(request.obstacles),
             near,
             min(self.tolerance, _RECOVERY_TOLERANCE),
         )
-        return _clipped(cs, box)
+
+    def _sets_back(
+        self,
+        request: PlanRequest,
+        near: CSpace,
+        box: shapely.Geometry,
+        free: shapely.Geometry,
+        waypoints: list[tuple[float, float]],
+    ) -> list[ConvexPolygon]:
+        """Feasible sets for a plan whose start lies outside the C-space (``waypoints``: the
+        start, the first point back inside, ..., the end).
+
+        The stretch from the start to the first point back inside gets the large convex sets
+        of :func:`feasible_sets_inflated` (a set around the start alone, for turning on the
+        spot, and one around the segment) in the smaller disc's C-space ``near``, cut to a
+        square around the start that reaches the wheel separation (a pivot on either wheel
+        keeps the centre that close) and half a cell past that point; the rest gets
+        Algorithm A's sets in ``free`` from that point on.
+
+        Raises:
+            PlanningError: no such sets (or the two parts do not overlap).
+        """
+        assert self.frame is not None
+        (sx, sy), (qx, qy) = waypoints[0], waypoints[1]
+        half = 0.5 * self.frame.cell_size[0]
+        rho = max(math.hypot(qx - sx, qy - sy), float(request.robot.wheel_separation)) + half
+        w, h = request.field_size
+        r = near.radius
+        bx0, by0, bx1, by1 = shapely.bounds(box)
+        square = (
+            max(sx - rho, r, bx0),
+            max(sy - rho, r, by0),
+            min(sx + rho, w - r, bx1),
+            min(sy + rho, h - r, by1),
+        )
+        back = feasible_sets_inflated(
+            [(sx, sy), (qx, qy)], square, near.grown, grown_flat=near.grown_arrays
+        )
+        rest = np.array(waypoints[2:-1]).reshape(-1, 2)
+        on = feasible_sets_along_path(
+            free,
+            rest,
+            (qx, qy),
+            waypoints[-1],
+            grow=self.grow_sets,
+            tolerance=2.0 * self.tolerance,
+        )
+        a = shapely.Polygon(back[-1].vertices)
+        if not on or a.intersection(shapely.Polygon(on[0].vertices)).area < _MIN_OVERLAP:
+            raise PlanningError("the sets of the way back do not overlap the plan's")
+        return [*back, *on]
 
     def needs_replan(self, request: PlanRequest) -> bool:
         """True when the robot entered another cell or the sensor would see something new, or
@@ -356,6 +410,7 @@ class UnknownPlanner:
                 box,
             )
             bare_free: shapely.Geometry | None = None
+            near: CSpace | None = None
             if (
                 self.recovery_margin > 0.0
                 and bare > 0.0
@@ -364,7 +419,8 @@ class UnknownPlanner:
                 # Inside the margin, or just outside the polygonal C-space (its obstacles
                 # exceed the exact grown ones by up to `tolerance`): the first stretch is
                 # planned in the C-space of a smaller disc.
-                bare_free = self._near_free(request, box)
+                near = self._near_cspace(request)
+                bare_free = _clipped(near, box)
         except PlanningError as exc:
             return done(STATUS_INVALID_WORLD, f"configuration space failed: {exc}")
         t2 = time.perf_counter()
@@ -383,7 +439,8 @@ class UnknownPlanner:
             # it blocked or cutting a blocked corner) although the robot is clear.
             try:
                 if bare_free is None:
-                    bare_free = self._near_free(request, box)
+                    near = self._near_cspace(request)
+                bare_free = _clipped(near, box)
             except PlanningError as exc:
                 return done(STATUS_INVALID_WORLD, f"configuration space failed: {exc}")
             ways = self._ways_back(
@@ -427,28 +484,35 @@ class UnknownPlanner:
             mids.insert(0, back)
         end = (gx, gy) if reaches_goal else mids.pop() if mids else (sx, sy)
         t4 = time.perf_counter()
+        sets: list[ConvexPolygon] | None = None
+        if near is not None and bare_free is not None:
+            try:
+                sets = self._sets_back(request, near, box, free, [(sx, sy), *mids, end])
+            except PlanningError:
+                sets = None  # the patch below
         try:
-            region = free
-            if bare_free is not None:
-                # A patch of the bare-radius free space around the start, reaching past the
-                # first waypoint: the first set(s) hold the start and overlap the next ones.
-                first = mids[0] if mids else end
-                reach = min(math.hypot(first[0] - sx, first[1] - sy), 4.0 * dx) + 0.5 * dx
-                patch = shapely.intersection(
-                    bare_free, shapely.Point(sx, sy).buffer(reach, quad_segs=8)
+            if sets is None:
+                region = free
+                if bare_free is not None:
+                    # A patch of the smaller disc's free space around the start, past the
+                    # first waypoint: the first set(s) hold the start and overlap the next.
+                    first = mids[0] if mids else end
+                    reach = min(math.hypot(first[0] - sx, first[1] - sy), 4.0 * dx) + 0.5 * dx
+                    patch = shapely.intersection(
+                        bare_free, shapely.Point(sx, sy).buffer(reach, quad_segs=8)
+                    )
+                    region = _polygonal(shapely.union(free, patch))
+                # The path runs through cells clear of the exact grown obstacles; the
+                # C-space's polygonal ones are up to `tolerance` larger, so a path hugging an
+                # obstacle may graze them by that much.
+                sets = feasible_sets_along_path(
+                    region,
+                    np.array(mids).reshape(-1, 2),
+                    (sx, sy),
+                    end,
+                    grow=self.grow_sets,
+                    tolerance=2.0 * self.tolerance,
                 )
-                region = _polygonal(shapely.union(free, patch))
-            # The path runs through cells clear of the exact grown obstacles; the C-space's
-            # polygonal ones are up to `tolerance` larger, so a path hugging an obstacle may
-            # graze them by that much.
-            sets = feasible_sets_along_path(
-                region,
-                np.array(mids).reshape(-1, 2),
-                (sx, sy),
-                end,
-                grow=self.grow_sets,
-                tolerance=2.0 * self.tolerance,
-            )
             sets = [_strictly_convex(x) for x in sets]
         except PlanningError as exc:
             return done(STATUS_INVALID_WORLD, f"feasible sets failed: {exc}", expanded=expanded)

@@ -388,3 +388,27 @@ def test_recovery_sets_survive_float32() -> None:
             ConvexPolygon.from_vertices(s.vertices.astype(np.float32))
         planned += 1
     assert planned >= 20
+
+
+def test_the_way_back_leaves_room_to_turn() -> None:
+    # Stopped in the margin below-right of obstacle 7's corner, heading 68 deg (towards the
+    # corner), the plan going east (as in a closed-loop run): the robot cannot reverse, so it
+    # must turn right on the spot -- a pivot on the right wheel, whose centre then moves on a
+    # circle of half the wheel separation. The first set holds that whole manoeuvre.
+    world = load_world("paper_unknown")
+    start = _into_margin(world, CORNERS[1], 0.009)
+    heading = np.radians(68.0)
+    planner = UnknownPlanner(recovery_margin=MARGIN)
+    plan = planner.plan(_margin_request(world, (start[0], start[1], float(heading))))
+    assert plan.status == "ok", plan.message
+    assert plan.waypoints[1][0] > start[0]  # on east
+    half = 0.5 * world.robot.wheel_separation
+    right = np.array([np.sin(heading), -np.cos(heading)])
+    pivot = np.array(start[:2]) + half * right
+    first = plan.feasible_sets[0]
+    for turn in np.radians(np.linspace(0.0, 68.0, 18)):
+        a = heading + np.pi / 2.0 - turn  # the centre's angle about the pivot wheel
+        centre = pivot + half * np.array([np.cos(a), np.sin(a)])
+        assert first.contains(centre, tol=0.0), f"no room to turn {np.degrees(turn):.0f} deg"
+        # and the manoeuvre keeps the bare radius off every obstacle
+        assert _clearance(world, centre) > world.robot.radius
