@@ -32,6 +32,7 @@ from typing import Any
 
 import numpy as np
 import shapely
+import shapely.ops
 
 from hierplan.geometry import ConvexPolygon, PolygonError
 from hierplan.grid.errors import GridQueryError
@@ -66,6 +67,13 @@ _RECOVERY_ROOM = 0.01
 #: Polygonal approximation tolerance (m) of that smaller disc's C-space: the start lies only
 #: millimetres inside it.
 _RECOVERY_TOLERANCE = 0.001
+#: The way back turns the robot to face the path point this many waypoints on (the
+#: rhc_planner's lookahead in the scenario is 4 cells).
+_TURN_AHEAD = 4
+#: A start less than this (m) beyond the radius from an obstacle, facing more than
+#: `_TURN_MIN` away from the path, gets the way back's sets (room to turn) too.
+_TURN_BAND = 0.01
+_TURN_MIN = math.radians(30.0)
 #: Least overlap (m^2) of the way back's last set with the plan's first.
 _MIN_OVERLAP = 1e-6
 #: How many cells the search tries to start from on the way back.
@@ -237,12 +245,17 @@ class UnknownPlanner:
         """Feasible sets for a plan whose start lies outside the C-space (``waypoints``: the
         start, the first point back inside, ..., the end).
 
-        The stretch from the start to the first point back inside gets the large convex sets
-        of :func:`feasible_sets_inflated` (a set around the start alone, for turning on the
-        spot, and one around the segment) in the smaller disc's C-space ``near``, cut to a
-        square around the start that reaches the wheel separation (a pivot on either wheel
-        keeps the centre that close) and half a cell past that point; the rest gets
-        Algorithm A's sets in ``free`` from that point on.
+        The stretch from the start to the first point back inside gets one large convex set in
+        the smaller disc's C-space ``near``, within a square around the start that reaches the
+        wheel separation and half a cell past that point: the square cut, nearest obstacle
+        first, by a line separating each grown obstacle that still reaches into it from a
+        *seed* (IRIS's construction with a polygon for the seed). The seed holds the start,
+        that point, and the turn the robot -- stopped, facing anywhere, unable to reverse --
+        needs to face the path: a pivot on its inner wheel (the tightest forward turn; its
+        centre moves on a circle of half the wheel separation) from its heading towards the
+        path point `_TURN_AHEAD` cells on. When that turn meets an obstacle, half of it, then
+        none (and as a last resort :func:`feasible_sets_inflated`'s sets of the segment). The
+        rest gets Algorithm A's sets in ``free`` from that point on.
 
         Raises:
             PlanningError: no such sets (or the two parts do not overlap).
@@ -260,9 +273,25 @@ class UnknownPlanner:
             min(sx + rho, w - r, bx1),
             min(sy + rho, h - r, by1),
         )
-        back = feasible_sets_inflated(
-            [(sx, sy), (qx, qy)], square, near.grown, grown_flat=near.grown_arrays
-        )
+        ahead = waypoints[min(_TURN_AHEAD, len(waypoints) - 1)]
+        back: list[ConvexPolygon] = []
+        for part in (1.0, 0.75, 0.5, 0.25, 0.0):
+            seed = _turn_seed(
+                (sx, sy),
+                float(request.start[2]),
+                (qx, qy),
+                ahead,
+                float(request.robot.wheel_separation),
+                part,
+            )
+            region = _region_around(seed, square, near.grown)
+            if region is not None:
+                back = [ConvexPolygon.from_vertices(region)]
+                break
+        if not back:
+            back = feasible_sets_inflated(
+                [(sx, sy), (qx, qy)], square, near.grown, grown_flat=near.grown_arrays
+            )
         rest = np.array(waypoints[2:-1]).reshape(-1, 2)
         on = feasible_sets_along_path(
             free,
@@ -485,9 +514,25 @@ class UnknownPlanner:
         end = (gx, gy) if reaches_goal else mids.pop() if mids else (sx, sy)
         t4 = time.perf_counter()
         sets: list[ConvexPolygon] | None = None
+        line = [(sx, sy), *mids, end]
+        if (
+            near is None
+            and self.recovery_margin > 0.0
+            and bare > 0.0
+            and self._start_clearance(request) < radius + _TURN_BAND
+            and abs(_heading_error(request.start, line)) > _TURN_MIN
+        ):
+            # Inside the C-space but next to its edge and facing away from the path (after a
+            # stop in a turn): the robot cannot reverse and Algorithm A's sets there leave no
+            # room to turn; the way back's sets give it.
+            try:
+                near = self._near_cspace(request)
+                bare_free = _clipped(near, box)
+            except PlanningError:
+                near = bare_free = None
         if near is not None and bare_free is not None:
             try:
-                sets = self._sets_back(request, near, box, free, [(sx, sy), *mids, end])
+                sets = self._sets_back(request, near, box, free, line)
             except PlanningError:
                 sets = None  # the patch below
         try:
@@ -530,6 +575,84 @@ class UnknownPlanner:
             path_length=length,
             expanded=expanded,
         )
+
+
+def _heading_error(start: tuple[float, float, float], line: list[tuple[float, float]]) -> float:
+    """Angle (rad, in [-pi, pi]) from the heading ``start[2]`` to the direction of the path
+    point `_TURN_AHEAD` waypoints along ``line`` (which starts at the start)."""
+    ahead = line[min(_TURN_AHEAD, len(line) - 1)]
+    dx, dy = ahead[0] - start[0], ahead[1] - start[1]
+    if dx == 0.0 and dy == 0.0:
+        return 0.0
+    return math.remainder(math.atan2(dy, dx) - float(start[2]), 2.0 * math.pi)
+
+
+def _turn_seed(
+    start: tuple[float, float],
+    heading: float,
+    back: tuple[float, float],
+    ahead: tuple[float, float],
+    separation: float,
+    part: float,
+) -> shapely.Geometry:
+    """The convex hull of the start, the point ``back`` in the C-space, and ``part`` of the
+    pivot on the inner wheel that turns the robot from ``heading`` (rad) to face ``ahead``."""
+    pts = [start, back]
+    d = (ahead[0] - start[0], ahead[1] - start[1])
+    err = math.remainder(math.atan2(d[1], d[0]) - heading, 2.0 * math.pi) if any(d) else 0.0
+    turn = part * err
+    if abs(turn) > math.radians(2.0):
+        half = 0.5 * separation
+        side = -1.0 if turn < 0.0 else 1.0  # the pivot wheel: right (clockwise) or left
+        px = start[0] - side * half * math.sin(heading)
+        py = start[1] + side * half * math.cos(heading)
+        a0 = heading - side * 0.5 * math.pi  # the centre's angle about the pivot wheel
+        for t in np.linspace(0.0, turn, 13)[1:]:
+            pts.append((px + half * math.cos(a0 + t), py + half * math.sin(a0 + t)))
+    return shapely.convex_hull(shapely.MultiPoint(pts))
+
+
+def _region_around(
+    seed: shapely.Geometry, square: tuple[float, float, float, float], grown: Any
+) -> np.ndarray | None:
+    """``square`` (x0, y0, x1, y1) cut, nearest obstacle first, by the line through each
+    convex grown obstacle's point nearest to ``seed`` perpendicular to that direction, for
+    every obstacle still reaching into the region (ccw vertices); None when ``seed`` meets an
+    obstacle or does not fit in the square."""
+    x0, y0, x1, y1 = square
+    if not (x0 < x1 and y0 < y1):
+        return None
+    region = np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]], dtype=np.float64)
+    polys = [shapely.Polygon(g) for g in grown if len(g) >= 3]
+    for ob in sorted(polys, key=lambda o: float(shapely.distance(seed, o))):
+        current = shapely.Polygon(region)
+        if shapely.intersection(current, ob).area <= 1e-12:
+            continue
+        dist = float(shapely.distance(seed, ob))
+        if dist <= 1e-9:
+            return None
+        ps, po = shapely.ops.nearest_points(seed, ob)
+        n = np.array([po.x - ps.x, po.y - ps.y]) / dist
+        region = _clip_halfplane(region, n, float(n @ np.array([po.x, po.y])))
+        if region.shape[0] < 3:
+            return None
+    if not shapely.Polygon(region).buffer(1e-9).covers(seed):
+        return None
+    return region
+
+
+def _clip_halfplane(poly: np.ndarray, n: np.ndarray, c: float) -> np.ndarray:
+    """The convex polygon ``poly`` (k x 2, ccw) cut to the half-plane ``n . x <= c``."""
+    s = poly @ n - c
+    out: list[np.ndarray] = []
+    k = poly.shape[0]
+    for i in range(k):
+        j = (i + 1) % k
+        if s[i] <= 0.0:
+            out.append(poly[i])
+        if (s[i] <= 0.0) != (s[j] <= 0.0):
+            out.append(poly[i] + s[i] / (s[i] - s[j]) * (poly[j] - poly[i]))
+    return np.array(out).reshape(-1, 2)
 
 
 def _strictly_convex(p: ConvexPolygon) -> ConvexPolygon:

@@ -412,3 +412,34 @@ def test_the_way_back_leaves_room_to_turn() -> None:
         assert first.contains(centre, tol=0.0), f"no room to turn {np.degrees(turn):.0f} deg"
         # and the manoeuvre keeps the bare radius off every obstacle
         assert _clearance(world, centre) > world.robot.radius
+
+
+@pytest.mark.parametrize(("corner", "heading_deg"), [(CORNERS[0], 85.0), (CORNERS[1], 90.0)])
+@pytest.mark.parametrize("depth", [-0.004, 0.005])
+def test_stopped_facing_the_corner_gets_room_to_turn(
+    corner: tuple[float, float], heading_deg: float, depth: float
+) -> None:
+    # Closed-loop stops: next to the corner (4 mm outside the margin, or 5 mm inside it),
+    # facing north along the obstacle's side (85 deg in a run at the first corner). The first set holds the pivot on the inner wheel that turns the robot to
+    # face the path point 4 waypoints on.
+    from hierplan.grid.unknown_planner import _heading_error
+
+    world = load_world("paper_unknown")
+    x, y, _ = _into_margin(world, corner, depth)
+    heading = np.radians(heading_deg)
+    start = (x, y, float(heading))
+    plan = UnknownPlanner(recovery_margin=MARGIN).plan(_margin_request(world, start))
+    assert plan.status == "ok", plan.message
+    err = _heading_error(start, [tuple(p) for p in plan.waypoints])
+    assert abs(err) > np.radians(30.0)
+    half = 0.5 * world.robot.wheel_separation
+    side = -1.0 if err < 0 else 1.0
+    pivot = np.array([x, y]) + side * half * np.array([-np.sin(heading), np.cos(heading)])
+    a0 = heading - side * np.pi / 2.0
+    first = plan.feasible_sets[0]
+    for t in np.linspace(0.0, err, 12):
+        centre = pivot + half * np.array([np.cos(a0 + t), np.sin(a0 + t)])
+        assert first.contains(centre, tol=0.0), f"no room to turn {np.degrees(t):.0f} deg"
+    poly = shapely.Polygon(first.vertices)
+    for ob in world.obstacles:
+        assert poly.distance(shapely.Polygon(ob.vertices)) >= world.robot.radius - 1e-3
