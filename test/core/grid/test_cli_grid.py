@@ -82,6 +82,10 @@ def test_explore_replan_policy_option(tmp_path: Path) -> None:
         assert runs[policy]["replan_policy"] == policy
         assert runs[policy]["status"] == "reached"
     assert runs["changed"]["replans"] > runs["invalidated"]["replans"]
+    out = tmp_path / "every.json"
+    assert main(["explore", "paper_unknown", "--replan", "every", "--json", str(out)]) == 0
+    every = json.loads(out.read_text())
+    assert every["replans"] == len(every["path_cells"]) - 2  # a search before every move
     with pytest.raises(SystemExit) as exc:
         main(["explore", "paper_unknown", "--replan", "never"])
     assert exc.value.code == 2
@@ -135,3 +139,21 @@ def test_explore_world_start_near_obstacle(tmp_path: Path) -> None:
     out = tmp_path / "n.json"
     assert main(["explore", "paper_unknown", "--start", "0.355", "0.3", "--json", str(out)]) == 0
     assert json.loads(out.read_text())["status"] == "reached"
+
+
+def test_explore_heuristic_option(tmp_path: Path) -> None:
+    """--heuristic euclidean (the paper's) also reaches the goal, with more expansions of
+    repeated A* than the default octile; manhattan on an 8-connected grid is an error."""
+    runs = {}
+    for h in ("octile", "euclidean"):
+        out = tmp_path / f"{h}.json"
+        argv = ["explore", "paper_unknown", "--algorithm", "astar", "--json", str(out)]
+        assert main([*argv, "--heuristic", h]) == 0
+        runs[h] = json.loads(out.read_text())
+        assert runs[h]["heuristic"] == h
+    assert runs["euclidean"]["status"] == runs["octile"]["status"] == "reached"
+    assert runs["euclidean"]["expansions"] > runs["octile"]["expansions"]
+    default = tmp_path / "default.json"
+    assert main(["explore", "paper_unknown", "--json", str(default)]) == 0
+    assert json.loads(default.read_text())["heuristic"] == "octile"
+    assert main(["explore", "paper_unknown", "--heuristic", "manhattan"]) == 2

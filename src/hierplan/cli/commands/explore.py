@@ -13,6 +13,7 @@ from hierplan.cli import EXIT_INVALID, EXIT_NO_ANSWER, EXIT_OK
 from hierplan.grid import (
     ALGORITHMS,
     BACKENDS,
+    HEURISTICS,
     REPLAN_POLICIES,
     GridError,
     GridFrame,
@@ -73,6 +74,13 @@ def register(sub: Any) -> None:
         choices=ALGORITHMS,
         default="dstar-lite",
         help="replanner (astar searches from scratch at every replan)",
+    )
+    p.add_argument(
+        "--heuristic",
+        choices=HEURISTICS,
+        default=None,
+        help="search heuristic (default octile for 8-connectivity, manhattan for 4; the "
+        "paper's is euclidean); manhattan only with --connectivity 4",
     )
     p.add_argument(
         "--replan",
@@ -136,6 +144,7 @@ def run(args: argparse.Namespace) -> int:
             sensor_horizon=horizon,
             connectivity=args.connectivity,
             algorithm=args.algorithm,
+            heuristic=args.heuristic,
             backend=args.backend,
             replan=args.replan,
         )
@@ -163,6 +172,7 @@ def run(args: argparse.Namespace) -> int:
         "path_cells": [list(c) for c in result.path],
         "length_cells": result.length,
         "replan_policy": args.replan,
+        "heuristic": args.heuristic or ("octile" if args.connectivity == 8 else "manhattan"),
         "replans": result.replans,
         "expansions": result.expansions,
         "time_ms": result.time_ms,
