@@ -9,11 +9,20 @@
    nonlinear separating-line constraints) on worlds with 6, 25 and 50 obstacles -- the same
    start states, targets, horizon and cold-start guess for both; solve time and success rate
    (converged and certified on a dense grid). The feasible-set OCP is solved with the default
-   solver (SQP, IPOPT as its fallback) and with IPOPT alone, the same solver as the monolithic
-   OCP.
+   solver (SQP, IPOPT as its fallback) and with IPOPT alone, the monolithic OCP with IPOPT and
+   (6 obstacles only: at 25 one cold SQP solve took 13-23 s) with the SQP. Every solver is
+   primed before it is timed (the first call of a CasADi solver allocates its memory).
+3. The same thesis *as used*: the receding-horizon loop of :func:`simulate` on the same worlds,
+   once with the feasible-set OCP as shipped (warm-started from its previous plan) and once
+   with the monolithic OCP in the same loop (:class:`MonolithicPlanner`: the previous plan
+   shifted as the guess, the previous separating lines moved with the time grid, and with or
+   without IPOPT's multiplier warm start); per-step CPU p50 / p99, failed steps, and success =
+   goal reached, no collision (clearance >= radius - 1 mm) and every command within the wheel
+   limits. ``--mono-sqp-loop`` adds the monolithic loop with the SQP (6 obstacles).
 
-``python -m bench.bench_trajectory [--loops N] [--instances K] [--quick]``; prints Markdown
-tables and writes ``out/bench/trajectory.json``.
+``python -m bench.bench_trajectory [--loops N] [--instances K] [--quick] [--no-rhc-compare]
+[--rhc-worlds K] [--mono-sqp-loop]``; prints Markdown tables and writes
+``out/bench/trajectory.json``.
 """
 
 from __future__ import annotations
@@ -21,6 +30,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import platform
 import time
 from pathlib import Path
@@ -42,6 +52,7 @@ from hierplan.trajectory import (
     rollout_guess,
     simulate,
 )
+from hierplan.trajectory.monolithic import MonolithicPlanner
 from hierplan.world import World, load_world
 from test.core.trajectory.worlds import random_world
 
@@ -51,6 +62,10 @@ OUT = REPO / "out" / "bench" / "trajectory.json"
 
 def _pct(v: list[float], q: float) -> float:
     return float(np.percentile(v, q)) if v else math.nan
+
+
+def _fmt(v: float, spec: str) -> str:
+    return "-" if math.isnan(v) else format(v, spec)
 
 
 class _TimedPlanner(RecedingHorizonPlanner):
@@ -130,17 +145,21 @@ def _instances(w: World, plan: Any, k: int) -> list[tuple[tuple[float, float, fl
     return out
 
 
-def compare(counts: list[int], per_count: int, k: int) -> list[dict[str, Any]]:
-    """Feasible-set vs monolithic OCP, cold solves from the same guesses."""
+def _comparison_worlds(n: int, per_count: int) -> list[World]:
+    """The worlds of the comparison: the paper's for 6 obstacles, else random seeds 1..."""
+    if n == 6:
+        return [load_world("paper_known")]
+    return [random_world(n, seed) for seed in range(1, per_count + 1)]
+
+
+def compare(counts: list[int], per_count: int, k: int, sqp_max: int = 6) -> list[dict[str, Any]]:
+    """Feasible-set vs monolithic OCP, cold solves from the same guesses (the monolithic OCP
+    also with the SQP up to ``sqp_max`` obstacles)."""
     rows = []
     for n in counts:
-        worlds = (
-            [load_world("paper_known")]
-            if n == 6
-            else [random_world(n, seed) for seed in range(1, per_count + 1)]
-        )
-        fs_ms, fs_cpu, mo_ms, mo_cpu, ip_cpu = [], [], [], [], []
-        fs_ok = mo_ok = ip_ok = total = 0
+        worlds = _comparison_worlds(n, per_count)
+        fs_ms, fs_cpu, mo_ms, mo_cpu, ip_cpu, sq_cpu = [], [], [], [], [], []
+        fs_ok = mo_ok = ip_ok = sq_ok = total = 0
         build_s = []
         size: tuple[int, int] = (0, 0)
         for w in worlds:
@@ -153,8 +172,20 @@ def compare(counts: list[int], per_count: int, k: int) -> list[dict[str, Any]]:
             mono = MonolithicOCP(w)
             build_s.append(time.perf_counter() - b0)
             size = mono.size
+            mono_sqp = MonolithicOCP(w, solver="sqpmethod") if n <= sqp_max else None
             sup = [fs.basis.support(j) for j in range(fs.basis.pieces)]
-            for pose, target, first in _instances(w, plan, k):
+            inst = _instances(w, plan, k)
+            # Every solver is primed before timing (the first call of a CasADi solver
+            # allocates its memory: 10-30 ms): the feasible-set OCPs as the node does
+            # (warm_up), the monolithic ones by one untimed solve of the first instance.
+            fs.warm_up()
+            fs_ip.warm_up()
+            if inst:
+                pose0, target0, _ = inst[0]
+                for m in (mono, mono_sqp):
+                    if m is not None:
+                        m.solve(pose0, target0, rollout_guess(fs.basis, w.robot, pose0, [target0]))
+            for pose, target, first in inst:
                 guess = rollout_guess(fs.basis, w.robot, pose, [target])
                 assign = assign_sets(guess, sup, plan.feasible_sets, first)
                 r1 = fs.solve(
@@ -164,6 +195,10 @@ def compare(counts: list[int], per_count: int, k: int) -> list[dict[str, Any]]:
                 r3 = fs_ip.solve(
                     InitialState(*pose), target, [plan.feasible_sets[j] for j in assign], guess
                 )
+                if mono_sqp is not None:
+                    r4 = mono_sqp.solve(pose, target, guess)
+                    sq_ok += r4.ok
+                    sq_cpu.append(r4.cpu_ms)
                 total += 1
                 ip_ok += r3.ok
                 ip_cpu.append(r3.cpu_ms)
@@ -185,6 +220,8 @@ def compare(counts: list[int], per_count: int, k: int) -> list[dict[str, Any]]:
                 if ip_cpu
                 else math.nan,
                 "mono_success": mo_ok / total if total else math.nan,
+                "mono_sqp_success": sq_ok / total if (total and sq_cpu) else math.nan,
+                "mono_sqp_cpu_ms_p50": _pct(sq_cpu, 50),
                 "fs_wall_ms_p50": _pct(fs_ms, 50),
                 "mono_wall_ms_p50": _pct(mo_ms, 50),
                 "fs_cpu_ms_p50": _pct(fs_cpu, 50),
@@ -198,13 +235,89 @@ def compare(counts: list[int], per_count: int, k: int) -> list[dict[str, Any]]:
     return rows
 
 
+def _loop_row(w: World, plan: Any, planner: Any, label: str) -> dict[str, Any]:
+    """One closed loop with ``planner`` (warmed up first, as in the node)."""
+    c0 = time.process_time()
+    planner.ocp.warm_up()
+    warm_up_s = time.process_time() - c0
+    c0 = time.process_time()
+    res = simulate(w, plan.feasible_sets, plan.waypoints, planner=planner)
+    run_cpu = time.process_time() - c0
+    xy = [(s.x, s.y) for s in res.samples]
+    clear = min_clearance(w, xy)
+    lo, hi = w.robot.min_wheel_speed, w.robot.max_wheel_speed
+    u = [v for s in res.samples for v in (s.u_left, s.u_right)]
+    in_limits = all(lo - 1e-9 <= v <= hi + 1e-9 for v in u)
+    collision_free = clear >= w.robot.radius - 1e-3
+    return {
+        "world": w.name,
+        "obstacles": len(w.obstacles),
+        "ocp": label,
+        "reached_goal": res.reached_goal,
+        "collision_free": collision_free,
+        "wheels_in_limits": in_limits,
+        "success": res.reached_goal and collision_free and in_limits,
+        "steps": len(res.cpu_ms),
+        "failed_steps": res.failures,
+        "sim_time_s": res.samples[-1].t,
+        "min_clearance_m": clear,
+        "wheel_range_ms": [min(u), max(u)],
+        "cpu_ms": res.cpu_ms,
+        "cpu_ms_p50": _pct(res.cpu_ms, 50),
+        "cpu_ms_p99": _pct(res.cpu_ms, 99),
+        "run_cpu_s": run_cpu,
+        "warm_up_cpu_s": warm_up_s,
+        "message": res.message,
+    }
+
+
+def rhc_compare(counts: list[int], per_count: int, mono_sqp_loop: bool) -> list[dict[str, Any]]:
+    """The receding-horizon loop with each OCP on the comparison worlds."""
+    rows = []
+    for w in [w for n in counts for w in _comparison_worlds(n, per_count)]:
+        n = len(w.obstacles)
+        plan = plan_known(w)
+        if plan.status != "ok":
+            continue
+        variants: list[tuple[str, Any]] = [
+            ("feasible-set (SQP, IPOPT fallback)", RecedingHorizonPlanner(w.robot, RHCConfig())),
+            ("monolithic IPOPT, shifted guess", MonolithicPlanner(w, RHCConfig())),
+            (
+                "monolithic IPOPT, shifted guess + multipliers",
+                MonolithicPlanner(w, RHCConfig(), multipliers=True),
+            ),
+        ]
+        if mono_sqp_loop and n <= 6:
+            variants.append(
+                (
+                    "monolithic SQP, shifted guess",
+                    MonolithicPlanner(w, RHCConfig(), solver="sqpmethod"),
+                )
+            )
+        for label, planner in variants:
+            rows.append(_loop_row(w, plan, planner, label))
+            print(f"  loop {w.name}: {label}", flush=True)
+    return rows
+
+
 def main(argv: list[str]) -> None:
     """Run the benchmark, print the tables, write the JSON."""
     ap = argparse.ArgumentParser(prog="bench_trajectory", description=__doc__)
     ap.add_argument("--loops", type=int, default=1, help="random worlds for the closed loop")
     ap.add_argument("--instances", type=int, default=3, help="OCP instances per world")
     ap.add_argument("--quick", action="store_true", help="paper world only, 6 and 25 obstacles")
+    ap.add_argument(
+        "--no-rhc-compare", action="store_true", help="skip the closed-loop OCP comparison"
+    )
+    ap.add_argument(
+        "--rhc-worlds", type=int, default=1, help="random worlds per count for the loop comparison"
+    )
+    ap.add_argument(
+        "--mono-sqp-loop", action="store_true", help="also the monolithic loop with the SQP (6)"
+    )
     a = ap.parse_args(argv)
+    load0 = os.getloadavg()
+    print(f"load average at start: {load0[0]:.2f} {load0[1]:.2f} {load0[2]:.2f}", flush=True)
     worlds = [load_world("paper_known")]
     if not a.quick:
         worlds += [random_world(6, 100 + s) for s in range(a.loops)]
@@ -252,21 +365,50 @@ def main(argv: list[str]) -> None:
     comp = compare(counts, 1, a.instances)
     print("\n### Feasible-set OCP vs monolithic OCP (cold solves, same instances)\n")
     print(
-        "| obstacles | instances | success FS / FS-IPOPT / mono | wall p50 FS / mono (ms) | "
-        "CPU p50 FS / FS-IPOPT / mono (ms) | speed-up (CPU p50) FS / FS-IPOPT | "
-        "mono NLP vars x cons |"
+        "| obstacles | instances | success FS / FS-IPOPT / mono / mono-SQP | "
+        "wall p50 FS / mono (ms) | CPU p50 FS / FS-IPOPT / mono / mono-SQP (ms) | "
+        "speed-up (CPU p50) FS / FS-IPOPT | mono NLP vars x cons |"
     )
     print("|---|---|---|---|---|---|---|")
     for r in comp:
         print(
             f"| {r['obstacles']} | {r['instances']} | {r['fs_success']:.0%} / "
-            f"{r['fs_ipopt_success']:.0%} / {r['mono_success']:.0%} | "
+            f"{r['fs_ipopt_success']:.0%} / {r['mono_success']:.0%} / "
+            f"{_fmt(r['mono_sqp_success'], '.0%')} | "
             f"{r['fs_wall_ms_p50']:.1f} / {r['mono_wall_ms_p50']:.1f} | "
             f"{r['fs_cpu_ms_p50']:.1f} / {r['fs_ipopt_cpu_ms_p50']:.1f} / "
-            f"{r['mono_cpu_ms_p50']:.1f} | {r['speedup_cpu_p50']:.1f}x / "
+            f"{r['mono_cpu_ms_p50']:.1f} / {_fmt(r['mono_sqp_cpu_ms_p50'], '.1f')} | "
+            f"{r['speedup_cpu_p50']:.1f}x / "
             f"{r['speedup_cpu_p50_same_solver']:.1f}x | "
             f"{r['mono_nlp_size'][0]} x {r['mono_nlp_size'][1]} |"
         )
+    rhc_comp: list[dict[str, Any]] = []
+    if not a.no_rhc_compare:
+        print("\nfeasible-set vs monolithic OCP in the receding-horizon loop ...", flush=True)
+        rhc_comp = rhc_compare(counts, a.rhc_worlds, a.mono_sqp_loop)
+        print("\n### Feasible-set OCP vs monolithic OCP in the receding-horizon loop\n")
+        print(
+            "| world | obstacles | OCP | steps | failed steps | success (goal, clearance, "
+            "wheels) | min clearance (m) | CPU p50 / p99 per step (ms) | speed-up p50 / p99 |"
+        )
+        print("|---|---|---|---|---|---|---|---|---|")
+        base: dict[str, dict[str, Any]] = {}
+        for r in rhc_comp:
+            if r["ocp"].startswith("feasible-set"):
+                base[r["world"]] = r
+            b = base.get(r["world"])
+            sp = (
+                f"{r['cpu_ms_p50'] / b['cpu_ms_p50']:.1f}x / {r['cpu_ms_p99'] / b['cpu_ms_p99']:.1f}x"
+                if b is not None and b is not r
+                else "-"
+            )
+            print(
+                f"| {r['world']} | {r['obstacles']} | {r['ocp']} | {r['steps']} | "
+                f"{r['failed_steps']} | {'yes' if r['success'] else 'no'} "
+                f"({'y' if r['reached_goal'] else 'n'}, {'y' if r['collision_free'] else 'n'}, "
+                f"{'y' if r['wheels_in_limits'] else 'n'}) | {r['min_clearance_m']:.3f} | "
+                f"{r['cpu_ms_p50']:.1f} / {r['cpu_ms_p99']:.1f} | {sp} |"
+            )
     OUT.parent.mkdir(parents=True, exist_ok=True)
     OUT.write_text(
         json.dumps(
@@ -276,11 +418,16 @@ def main(argv: list[str]) -> None:
                 "loops": loops,
                 "pooled": pooled,
                 "comparison": comp,
+                "rhc_comparison": rhc_comp,
+                "load_average_start": list(load0),
+                "load_average_end": list(os.getloadavg()),
             },
             indent=1,
         ),
         encoding="utf-8",
     )
+    load1 = os.getloadavg()
+    print(f"load average at the end: {load1[0]:.2f} {load1[1]:.2f} {load1[2]:.2f}")
     print(f"\nwrote {OUT.relative_to(REPO)}")
 
 

@@ -320,18 +320,21 @@ class MonolithicOCP:
         tolerance on ``|a| <= 1`` and on the offsets does not matter."""
         tol = 1e-6
         r, N = self.world.robot.radius, st.N
+        sup = np.array([list(st.basis.support(j)) for j in range(N)])
+        pts = cp[sup]  # N x (d + 1) x 2
+        need = np.full(N, r)
         for o, poly in enumerate(self.world.obstacles):
-            for j in range(N):
-                a = H[o * N + j, :2]
-                norm = float(np.hypot(*a))
-                if not norm > 1e-9:
-                    return f"separating line {o},{j} has no direction"
-                u = a / norm
-                pts = cp[list(st.basis.support(j))]
-                gap = float(np.min(pts @ u)) - float(np.max(poly.vertices @ u))
-                rr = float(r0[o]) if j == 0 else r
-                if gap < rr - tol:
-                    return f"piece {j} is not separated from obstacle {o} by the radius"
+            a = H[o * N : (o + 1) * N, :2]
+            norm = np.hypot(a[:, 0], a[:, 1])
+            if not np.all(norm > 1e-9):
+                return f"a separating line of obstacle {o} has no direction"
+            u = a / norm[:, None]
+            far = np.max(poly.vertices @ u.T, axis=0)  # the obstacle's extent along each line
+            near = np.min(np.einsum("jkc,jc->jk", pts, u), axis=1)
+            need[0] = r0[o]
+            bad = np.nonzero(near - far < need - tol)[0]
+            if bad.size:
+                return f"piece {int(bad[0])} is not separated from obstacle {o} by the radius"
         return ""
 
     def solve_state(

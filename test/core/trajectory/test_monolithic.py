@@ -114,3 +114,18 @@ def test_repeated_failed_problem_is_not_solved_twice() -> None:
     assert first.cpu_ms > 0
     assert again.cpu_ms == 0.0
     assert again.status == first.status
+
+
+def test_separation_proof_accepts_the_solution_rejects_a_piece_in_an_obstacle() -> None:
+    w = l_world(0.0)
+    mono = MonolithicOCP(w)
+    g = rollout_guess(mono.basis, w.robot, w.start, [(1.7, 0.32)])
+    assert mono.solve(w.start, (1.7, 0.32), g).ok
+    assert mono._last is not None
+    traj, lines = mono._last
+    st = mono.structure(0.0)
+    r0 = np.full(len(w.obstacles), w.robot.radius)
+    cp = traj.control_points.copy()
+    assert mono._check_lines(st, cp, lines, r0) == ""
+    cp[5] = (0.7, 0.58)  # 4 cm below the obstacle above the corridor
+    assert "not separated from obstacle 0" in mono._check_lines(st, cp, lines, r0)
