@@ -446,10 +446,12 @@ class GlobalPlannerNode(Node):
             if plan.status == STATUS_OK:
                 self._plan = plan
                 self._publish(plan)
+                note = str(getattr(self._planner, "last_note", "") or "")
                 self._status.set(
                     PlannerStatus.OK,
                     f"plan {self._plan_id} ({why}): {len(plan.feasible_sets)} sets, path "
-                    f"{plan.path_length:.3f} m, {plan.timing_ms.get('total', 0.0):.1f} ms",
+                    f"{plan.path_length:.3f} m, {plan.timing_ms.get('total', 0.0):.1f} ms"
+                    + (f"; {note}" if note else ""),
                 )
             elif plan.status == STATUS_UNREACHABLE:
                 self._plan = plan

@@ -332,3 +332,77 @@ def test_a_replan_request_replans_from_the_robot_and_names_the_requester(
         lambda: any("/rhc_planner asked: stuck: test" in s.message for s in status),
         "the requester and its reason in the status",
     )
+
+
+def test_unknown_mode_leads_a_pose_inside_the_margin_back(graph: Graph, probe: Probe) -> None:
+    """A robot pose 5 mm inside the safety margin (robot_radius 0.11 m = the paper robot's
+    0.09 m + the default 0.02 m recovery_margin, as the graph plans) gets a plan whose first
+    set holds it; with recovery_margin 0 the same pose is refused as before."""
+    from rclpy.parameter import Parameter
+    from rclpy.parameter_client import AsyncParameterClient
+
+    from hierplan.ros.qos import POSE
+    from hierplan.world import load_world
+
+    world = load_world("paper_unknown")
+    # Below-right of obstacle 7's corner (2.05, 1.75), on the diagonal: clearance 0.105 m.
+    d = (0.11 - 0.005) / np.sqrt(2.0)
+    x, y = 2.05 + d, 1.75 - d
+    assert min(-o.margin((x, y)) for o in world.obstacles) == pytest.approx(0.105, abs=1e-6)
+    _, _, _, _, pose_t, _ = _msgs()
+    sets, _, _, status = _subscribe(probe)
+    pose_pub = probe.node.create_publisher(pose_t, "/robot_pose", POSE)
+    node = graph.start_node(
+        "global_planner",
+        "hierplan_global",
+        "global_planner",
+        params={"world_file": "paper_unknown", "mode": "unknown", "min_replan_interval": 0.0},
+    )
+    _wait(probe, node, lambda: bool(sets), "a first plan", 30.0)
+    client = AsyncParameterClient(probe.node, "/global_planner")
+    probe.spin_until(lambda: client.services_are_ready(), 20.0, "the parameter services")
+
+    def set_param(name: str, value: float) -> None:
+        future = client.set_parameters([Parameter(name, value=value)])
+        probe.spin_until(future.done, 20.0, "set_parameters")
+        assert all(r.successful for r in future.result().results)
+
+    # Set at run time, the radius overrides the world file's (the graph's planned disc).
+    set_param("robot_radius", 0.11)
+
+    def held() -> bool:
+        if not sets or sets[-1].status != _msgs()[0].STATUS_OK:
+            return False
+        wp = _xy(sets[-1].waypoints)
+        return bool(np.allclose(wp[0], (x, y), atol=1e-6))
+
+    def publish_until(cond: Any, what: str) -> None:
+        end = time.monotonic() + 20.0
+        while not cond() and time.monotonic() < end and node.running:
+            _pose(probe, pose_pub, x, y)
+            _spin_for(probe, 0.2)
+        assert node.running, node.log()
+        assert cond(), what
+
+    publish_until(held, "a plan from the pose inside the margin")
+    msg = sets[-1]
+    _wait(
+        probe,
+        node,
+        lambda: any("way back into the C-space" in s.message for s in status),
+        "the way back named in the status",
+    )
+    first = _xy(msg.sets[0].vertices)
+    assert shapely.Polygon(first).buffer(1e-6).covers(shapely.Point(x, y))
+    polys = [shapely.Polygon(_xy(s.vertices)) for s in msg.sets]
+    for p, q in itertools.pairwise(polys):
+        assert shapely.area(shapely.intersection(p, q)) > 0.0
+    for p in polys:
+        for ob in world.obstacles:
+            assert p.distance(shapely.Polygon(ob.vertices)) >= 0.09 - 1e-3  # the bare radius
+    # Without the recovery the pose is refused, and the last plan stays.
+    set_param("recovery_margin", 0.0)
+    publish_until(
+        lambda: any("inside obstacle" in s.message for s in status[-3:]),
+        "the pose refused without the recovery margin",
+    )

@@ -74,6 +74,8 @@ _TURN_AHEAD = 4
 #: `_TURN_MIN` away from the path, gets the way back's sets (room to turn) too.
 _TURN_BAND = 0.01
 _TURN_MIN = math.radians(30.0)
+#: How far (m) inside the C-space a shortcut past a cell centre behind the robot must stay.
+_SHORTCUT_RESERVE = 0.01
 #: Least overlap (m^2) of the way back's last set with the plan's first.
 _MIN_OVERLAP = 1e-6
 #: How many cells the search tries to start from on the way back.
@@ -164,6 +166,9 @@ class UnknownPlanner:
         #: safety margin, led back into the C-space, or in a cell the raster shuts in).
         self.recoveries = 0
         self._last_sets: list[ConvexPolygon] = []
+        #: How the last plan began when it was not the plain one ("" otherwise): the way back
+        #: into the C-space, or room to turn (for the node's status line).
+        self.last_note = ""
 
     @property
     def name(self) -> str:
@@ -275,7 +280,8 @@ class UnknownPlanner:
         )
         ahead = waypoints[min(_TURN_AHEAD, len(waypoints) - 1)]
         back: list[ConvexPolygon] = []
-        for part in (1.0, 0.75, 0.5, 0.25, 0.0):
+        # The short way round, all or part of it; then the long way (the other wheel).
+        for part in (1.0, 0.75, 0.5, 0.25, -1.0, 0.0):
             seed = _turn_seed(
                 (sx, sy),
                 float(request.start[2]),
@@ -377,6 +383,7 @@ class UnknownPlanner:
             timing["total"] = 1e3 * (time.perf_counter() - t0)
             return GlobalPlan(status, message, method, timing_ms=timing, **kw)
 
+        self.last_note = ""
         problems = request.problems()
         if problems:
             return done(STATUS_INVALID_WORLD, "; ".join(problems))
@@ -511,6 +518,19 @@ class UnknownPlanner:
         ]  # fmt: skip
         if back is not None:
             mids.insert(0, back)
+        else:
+            # The first cell centre can lie behind the robot (it stands anywhere in its cell):
+            # a path that starts backwards asks a robot that cannot reverse for a U-turn.
+            # Such centres are skipped while the straight line to the next one stays clear.
+            heading = float(request.start[2])
+            hx, hy = math.cos(heading), math.sin(heading)
+            reserve = _polygonal(shapely.buffer(free, -_SHORTCUT_RESERVE))
+            while (
+                len(mids) >= 2
+                and (mids[0][0] - sx) * hx + (mids[0][1] - sy) * hy < 0.0
+                and shapely.covers(reserve, shapely.LineString([(sx, sy), mids[1]]))
+            ):
+                mids.pop(0)
         end = (gx, gy) if reaches_goal else mids.pop() if mids else (sx, sy)
         t4 = time.perf_counter()
         sets: list[ConvexPolygon] | None = None
@@ -533,6 +553,12 @@ class UnknownPlanner:
         if near is not None and bare_free is not None:
             try:
                 sets = self._sets_back(request, near, box, free, line)
+                depth = radius - self._start_clearance(request)
+                self.last_note = (
+                    f"way back into the C-space from {depth:.3f} m inside the safety margin"
+                    if depth > 0.0
+                    else f"room to turn at {-depth:.3f} m outside the safety margin"
+                )
             except PlanningError:
                 sets = None  # the patch below
         try:
@@ -547,6 +573,7 @@ class UnknownPlanner:
                         bare_free, shapely.Point(sx, sy).buffer(reach, quad_segs=8)
                     )
                     region = _polygonal(shapely.union(free, patch))
+                    self.last_note = "way back into the C-space (patch)"
                 # The path runs through cells clear of the exact grown obstacles; the
                 # C-space's polygonal ones are up to `tolerance` larger, so a path hugging an
                 # obstacle may graze them by that much.
@@ -596,18 +623,22 @@ def _turn_seed(
     part: float,
 ) -> shapely.Geometry:
     """The convex hull of the start, the point ``back`` in the C-space, and ``part`` of the
-    pivot on the inner wheel that turns the robot from ``heading`` (rad) to face ``ahead``."""
+    pivot on the inner wheel that turns the robot from ``heading`` (rad) to face ``ahead``
+    (``part`` = -1: the whole turn the long way round, on the other wheel)."""
     pts = [start, back]
     d = (ahead[0] - start[0], ahead[1] - start[1])
     err = math.remainder(math.atan2(d[1], d[0]) - heading, 2.0 * math.pi) if any(d) else 0.0
-    turn = part * err
+    if part < 0.0:
+        turn = err - math.copysign(2.0 * math.pi, err) if abs(err) > math.radians(2.0) else 0.0
+    else:
+        turn = part * err
     if abs(turn) > math.radians(2.0):
         half = 0.5 * separation
         side = -1.0 if turn < 0.0 else 1.0  # the pivot wheel: right (clockwise) or left
         px = start[0] - side * half * math.sin(heading)
         py = start[1] + side * half * math.cos(heading)
         a0 = heading - side * 0.5 * math.pi  # the centre's angle about the pivot wheel
-        for t in np.linspace(0.0, turn, 13)[1:]:
+        for t in np.linspace(0.0, turn, 13 if abs(turn) <= math.pi else 25)[1:]:
             pts.append((px + half * math.cos(a0 + t), py + half * math.sin(a0 + t)))
     return shapely.convex_hull(shapely.MultiPoint(pts))
 
