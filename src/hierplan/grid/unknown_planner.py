@@ -25,6 +25,7 @@ obstacle is still ``invalid_world``.
 
 from __future__ import annotations
 
+import itertools
 import math
 import time
 from dataclasses import replace
@@ -76,6 +77,10 @@ _TURN_BAND = 0.01
 _TURN_MIN = math.radians(30.0)
 #: How far (m) inside the C-space a shortcut past a cell centre behind the robot must stay.
 _SHORTCUT_RESERVE = 0.01
+#: Room (m) kept around the turn when there is space for it, then less, then none.
+_TURN_PADS = (0.008, 0.004, 0.0)
+#: How far (rad) past the wanted heading the turn reaches.
+_TURN_OVERSHOOT = math.radians(10.0)
 #: Least overlap (m^2) of the way back's last set with the plan's first.
 _MIN_OVERLAP = 1e-6
 #: How many cells the search tries to start from on the way back.
@@ -104,6 +109,8 @@ class UnknownPlanner:
             0: none). A start closer than the radius to an obstacle (or the field's edge) but
             clear of it by the radius less this margin is led back into the configuration
             space (see the module docstring) instead of being refused.
+        start_set: add a large convex set around the start that holds the turn the robot
+            needs to face the path (see :meth:`_with_start_set`).
 
     Raises:
         UnknownPlannerConfigError: any argument out of range.
@@ -118,6 +125,7 @@ class UnknownPlanner:
         grow_sets: bool = True,
         tolerance: float = DEFAULT_TOLERANCE,
         recovery_margin: float = 0.0,
+        start_set: bool = True,
     ) -> None:
         if isinstance(sensor_horizon, bool) or int(sensor_horizon) != sensor_horizon:
             raise UnknownPlannerConfigError(
@@ -154,6 +162,7 @@ class UnknownPlanner:
         self.grow_sets = bool(grow_sets)
         self.tolerance = float(tolerance)
         self.recovery_margin = float(recovery_margin)
+        self.start_set = bool(start_set)
         self.frame: GridFrame | None = None
         self.learned: LearnedMap | None = None
         self._explorer: Explorer | None = None
@@ -239,6 +248,101 @@ class UnknownPlanner:
             min(self.tolerance, _RECOVERY_TOLERANCE),
         )
 
+    def _square(
+        self,
+        request: PlanRequest,
+        radius: float,
+        box: shapely.Geometry,
+        waypoints: list[tuple[float, float]],
+    ) -> tuple[float, float, float, float]:
+        """The square around the start a start set may fill: out to the wheel separation (a
+        pivot on either wheel keeps the centre that close) and half a cell past the first
+        waypoint, inside the sensed ``box`` and the field shrunk by ``radius``."""
+        assert self.frame is not None
+        (sx, sy), (qx, qy) = waypoints[0], waypoints[1]
+        half = 0.5 * self.frame.cell_size[0]
+        rho = max(math.hypot(qx - sx, qy - sy), float(request.robot.wheel_separation)) + half
+        w, h = request.field_size
+        bx0, by0, bx1, by1 = shapely.bounds(box)
+        return (
+            max(sx - rho, radius, bx0),
+            max(sy - rho, radius, by0),
+            min(sx + rho, w - radius, bx1),
+            min(sy + rho, h - radius, by1),
+        )
+
+    def _start_set(
+        self,
+        request: PlanRequest,
+        cspace: CSpace,
+        square: tuple[float, float, float, float],
+        waypoints: list[tuple[float, float]],
+    ) -> ConvexPolygon | None:
+        """One large convex set around the start in ``cspace``: ``square`` cut, nearest
+        obstacle first, by a line separating each grown obstacle still reaching into it from a
+        *seed* (IRIS's construction with a polygon for the seed). The seed holds the start,
+        the first waypoint and the turn the robot -- facing anywhere, unable to reverse --
+        needs to face the path: a pivot on its inner wheel (the tightest forward turn; its
+        centre moves on a circle of half the wheel separation) from its heading towards the
+        waypoint `_TURN_AHEAD` on, 10 degrees past it. When that does not fit: with less room
+        around it, then part of the turn, the long way round, none. None when not even the
+        segment to the first waypoint fits."""
+        start, first = waypoints[0], waypoints[1]
+        ahead = waypoints[min(_TURN_AHEAD, len(waypoints) - 1)]
+        # The short way round, all or part of it; then the long way (the other wheel).
+        # With room around it first: the rhc_planner's recovery pivot keeps its centre 5 mm
+        # inside the set, and a B-spline's control points lie outside the curve.
+        for part, pad in itertools.product((1.0, 0.75, 0.5, 0.25, -1.0, 0.0), _TURN_PADS):
+            seed = _turn_seed(
+                start,
+                float(request.start[2]),
+                first,
+                ahead,
+                float(request.robot.wheel_separation),
+                part,
+            )
+            if pad > 0.0:
+                seed = shapely.buffer(seed, pad, quad_segs=4)
+            region = _region_around(seed, square, cspace.grown)
+            if region is not None:
+                return ConvexPolygon.from_vertices(region)
+        return None
+
+    def _with_start_set(
+        self,
+        request: PlanRequest,
+        cs: CSpace,
+        box: shapely.Geometry,
+        sets: list[ConvexPolygon],
+        waypoints: list[tuple[float, float]],
+    ) -> list[ConvexPolygon]:
+        """``sets`` (Algorithm A's, from the start) with a start set (:meth:`_start_set`)
+        right after the last one holding the start, where it overlaps its neighbours.
+
+        Why: in a passage the triangulation's sets can be slivers a few centimetres wide; a
+        robot stopped in one, unable to reverse, had no room to turn and every solve failed
+        (a closed-loop run stalled so 0.2 m from the nearest obstacle). The rhc_planner gives
+        the first piece the furthest set holding the robot: this one.
+        """
+        if len(waypoints) < 2 or not sets:
+            return sets
+        extra = self._start_set(
+            request, cs, self._square(request, cs.radius, box, waypoints), waypoints
+        )
+        if extra is None:
+            return sets
+        start = waypoints[0]
+        holding = [k for k, x in enumerate(sets) if x.contains(start, tol=0.0)]
+        k = holding[-1] + 1 if holding else 0
+        poly = shapely.Polygon(extra.vertices)
+        for j in (k - 1, k):
+            if (
+                0 <= j < len(sets)
+                and poly.intersection(shapely.Polygon(sets[j].vertices)).area < _MIN_OVERLAP
+            ):
+                return sets
+        return [*sets[:k], extra, *sets[k:]]
+
     def _sets_back(
         self,
         request: PlanRequest,
@@ -265,39 +369,16 @@ class UnknownPlanner:
         Raises:
             PlanningError: no such sets (or the two parts do not overlap).
         """
-        assert self.frame is not None
         (sx, sy), (qx, qy) = waypoints[0], waypoints[1]
-        half = 0.5 * self.frame.cell_size[0]
-        rho = max(math.hypot(qx - sx, qy - sy), float(request.robot.wheel_separation)) + half
-        w, h = request.field_size
-        r = near.radius
-        bx0, by0, bx1, by1 = shapely.bounds(box)
-        square = (
-            max(sx - rho, r, bx0),
-            max(sy - rho, r, by0),
-            min(sx + rho, w - r, bx1),
-            min(sy + rho, h - r, by1),
-        )
-        ahead = waypoints[min(_TURN_AHEAD, len(waypoints) - 1)]
-        back: list[ConvexPolygon] = []
-        # The short way round, all or part of it; then the long way (the other wheel).
-        for part in (1.0, 0.75, 0.5, 0.25, -1.0, 0.0):
-            seed = _turn_seed(
-                (sx, sy),
-                float(request.start[2]),
-                (qx, qy),
-                ahead,
-                float(request.robot.wheel_separation),
-                part,
-            )
-            region = _region_around(seed, square, near.grown)
-            if region is not None:
-                back = [ConvexPolygon.from_vertices(region)]
-                break
-        if not back:
-            back = feasible_sets_inflated(
+        square = self._square(request, near.radius, box, waypoints)
+        first = self._start_set(request, near, square, waypoints)
+        back = (
+            [first]
+            if first is not None
+            else feasible_sets_inflated(
                 [(sx, sy), (qx, qy)], square, near.grown, grown_flat=near.grown_arrays
             )
+        )
         rest = np.array(waypoints[2:-1]).reshape(-1, 2)
         on = feasible_sets_along_path(
             free,
@@ -441,10 +522,8 @@ class UnknownPlanner:
         dx, dy = frame.cell_size
         box = shapely.box(win[0] * dx, win[1] * dy, win[2] * dx, win[3] * dy)
         try:
-            free = _clipped(
-                build_cspace(request.field_size, list(request.obstacles), radius, self.tolerance),
-                box,
-            )
+            cs = build_cspace(request.field_size, list(request.obstacles), radius, self.tolerance)
+            free = _clipped(cs, box)
             bare_free: shapely.Geometry | None = None
             near: CSpace | None = None
             if (
@@ -585,6 +664,8 @@ class UnknownPlanner:
                     grow=self.grow_sets,
                     tolerance=2.0 * self.tolerance,
                 )
+                if self.start_set:
+                    sets = self._with_start_set(request, cs, box, sets, line)
             sets = [_strictly_convex(x) for x in sets]
         except PlanningError as exc:
             return done(STATUS_INVALID_WORLD, f"feasible sets failed: {exc}", expanded=expanded)
@@ -632,6 +713,9 @@ def _turn_seed(
         turn = err - math.copysign(2.0 * math.pi, err) if abs(err) > math.radians(2.0) else 0.0
     else:
         turn = part * err
+    if abs(turn) > math.radians(2.0):
+        # The rhc_planner's pivot turns 10 degrees past the heading it wants (pose latency).
+        turn += math.copysign(_TURN_OVERSHOOT, turn)
     if abs(turn) > math.radians(2.0):
         half = 0.5 * separation
         side = -1.0 if turn < 0.0 else 1.0  # the pivot wheel: right (clockwise) or left

@@ -443,3 +443,38 @@ def test_stopped_facing_the_corner_gets_room_to_turn(
     poly = shapely.Polygon(first.vertices)
     for ob in world.obstacles:
         assert poly.distance(shapely.Polygon(ob.vertices)) >= world.robot.radius - 1e-3
+
+
+def test_a_start_set_gives_room_in_a_passage() -> None:
+    # Where a closed-loop run stalled, 0.2 m from the nearest obstacle: Algorithm A's set
+    # holding the robot there is a sliver across the passage (the robot 8 mm from its edge),
+    # so it had no room to turn. The start set holds it with centimetres to spare, and holds
+    # the pivot that turns it towards the path with the 5 mm the rhc_planner's pivot keeps.
+    from hierplan.grid.unknown_planner import _heading_error
+
+    world = load_world("paper_unknown")
+    start = (0.838, 0.925, float(np.radians(38.0)))
+    plain = UnknownPlanner(recovery_margin=MARGIN, start_set=False).plan(
+        _margin_request(world, start)
+    )
+    assert plain.status == "ok", plain.message
+    assert max(s.margin(start[:2]) for s in plain.feasible_sets) < 0.01
+    plan = UnknownPlanner(recovery_margin=MARGIN).plan(_margin_request(world, start))
+    assert plan.status == "ok", plan.message
+    _check_sets(plan, world, (10 + 1) * 0.05 * np.sqrt(2))
+    holding = [i for i, s in enumerate(plan.feasible_sets) if s.margin(start[:2]) >= 0.0]
+    # The furthest set holding the robot (which the rhc_planner's first piece gets) is the
+    # one holding it best.
+    k = max(holding, key=lambda i: plan.feasible_sets[i].margin(start[:2]))
+    assert k == holding[-1]
+    best = plan.feasible_sets[k]
+    assert best.margin(start[:2]) > 0.05
+    err = _heading_error(start, [tuple(p) for p in plan.waypoints])
+    half = 0.5 * world.robot.wheel_separation
+    side = -1.0 if err < 0 else 1.0
+    th = start[2]
+    pivot = np.array(start[:2]) + side * half * np.array([-np.sin(th), np.cos(th)])
+    a0 = th - side * np.pi / 2.0
+    for t in np.linspace(0.0, err + side * np.radians(10.0), 12):
+        centre = pivot + half * np.array([np.cos(a0 + t), np.sin(a0 + t)])
+        assert best.margin(centre) >= 0.005
