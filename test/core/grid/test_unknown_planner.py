@@ -225,10 +225,10 @@ def test_start_inside_the_margin_is_led_back(corner: tuple[float, float], depth:
         poly = shapely.Polygon(s.vertices)
         for ob in world.obstacles:
             # Every set is clear by the bare radius, and the way back comes no closer to an
-            # obstacle than the start less 1 cm.
+            # obstacle than the start less 2 mm (1 mm: the polygonal approximation).
             d = poly.distance(shapely.Polygon(ob.vertices))
             assert d >= r - 1e-3
-            assert d >= r + MARGIN - depth - 0.01 - 1e-3
+            assert d >= r + MARGIN - depth - 0.002 - 1e-3
     for s in plan.feasible_sets:
         # Still convex as the FeasibleSetArray carries it (float32 vertices).
         ConvexPolygon.from_vertices(s.vertices.astype(np.float32))
@@ -416,33 +416,29 @@ def test_the_way_back_leaves_room_to_turn() -> None:
 
 @pytest.mark.parametrize(("corner", "heading_deg"), [(CORNERS[0], 85.0), (CORNERS[1], 90.0)])
 @pytest.mark.parametrize("depth", [-0.004, 0.005])
-def test_stopped_facing_the_corner_gets_room_to_turn(
+def test_stopped_facing_the_corner_goes_no_closer(
     corner: tuple[float, float], heading_deg: float, depth: float
 ) -> None:
     # Closed-loop stops: next to the corner (4 mm outside the margin, or 5 mm inside it),
-    # facing north along the obstacle's side (85 deg in a run at the first corner). The first set holds the pivot on the inner wheel that turns the robot to
-    # face the path point 4 waypoints on.
-    from hierplan.grid.unknown_planner import _heading_error
-
+    # facing north along the obstacle's side (85 deg in a run at the first corner). Turning
+    # towards the path from there means going closer to the corner; the camera's obstacles
+    # can be a centimetre smaller than the real ones at corners, and a run where the way back
+    # allowed 1 cm closer than the start touched the obstacle. So the first set holds the
+    # start and the way out, but comes no closer to any obstacle than the start, less 2 mm.
     world = load_world("paper_unknown")
     x, y, _ = _into_margin(world, corner, depth)
-    heading = np.radians(heading_deg)
-    start = (x, y, float(heading))
+    start = (x, y, float(np.radians(heading_deg)))
+    clearance = _clearance(world, (x, y))
     plan = UnknownPlanner(recovery_margin=MARGIN).plan(_margin_request(world, start))
     assert plan.status == "ok", plan.message
-    err = _heading_error(start, [tuple(p) for p in plan.waypoints])
-    assert abs(err) > np.radians(30.0)
-    half = 0.5 * world.robot.wheel_separation
-    side = -1.0 if err < 0 else 1.0
-    pivot = np.array([x, y]) + side * half * np.array([-np.sin(heading), np.cos(heading)])
-    a0 = heading - side * np.pi / 2.0
     first = plan.feasible_sets[0]
-    for t in np.linspace(0.0, err, 12):
-        centre = pivot + half * np.array([np.cos(a0 + t), np.sin(a0 + t)])
-        assert first.contains(centre, tol=0.0), f"no room to turn {np.degrees(t):.0f} deg"
-    poly = shapely.Polygon(first.vertices)
-    for ob in world.obstacles:
-        assert poly.distance(shapely.Polygon(ob.vertices)) >= world.robot.radius - 1e-3
+    assert first.contains((x, y), tol=0.0)
+    assert first.contains(plan.waypoints[1], tol=0.0)
+    limit = min(clearance, world.robot.radius + MARGIN) - 0.002 - 1e-3  # polygon tolerance
+    for s in plan.feasible_sets:
+        poly = shapely.Polygon(s.vertices)
+        for ob in world.obstacles:
+            assert poly.distance(shapely.Polygon(ob.vertices)) >= limit
 
 
 def test_a_start_set_gives_room_in_a_passage() -> None:
