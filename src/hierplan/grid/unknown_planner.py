@@ -79,6 +79,8 @@ _TURN_BAND = 0.01
 _TURN_MIN = math.radians(30.0)
 #: How far (m) inside the C-space a shortcut past a cell centre behind the robot must stay.
 _SHORTCUT_RESERVE = 0.01
+#: How far (m) a start set reaches beyond its seed (the turn, with its room).
+_START_ROOM = 0.015
 #: Room (m) kept around the turn when there is space for it, then less, then none.
 _TURN_PADS = (0.008, 0.004, 0.0)
 #: How far (rad) past the wanted heading the turn reaches.
@@ -280,9 +282,10 @@ class UnknownPlanner:
         square: tuple[float, float, float, float],
         waypoints: list[tuple[float, float]],
     ) -> ConvexPolygon | None:
-        """One large convex set around the start in ``cspace``: ``square`` cut, nearest
-        obstacle first, by a line separating each grown obstacle still reaching into it from a
-        *seed* (IRIS's construction with a polygon for the seed). The seed holds the start,
+        """A convex set around the start in ``cspace``: ``square`` cut, nearest obstacle
+        first, by a line separating each grown obstacle still reaching into it from a *seed*
+        (IRIS's construction with a polygon for the seed), then cut to `_START_ROOM` around
+        the seed. The seed holds the start,
         the first waypoint and the turn the robot -- facing anywhere, unable to reverse --
         needs to face the path: a pivot on its inner wheel (the tightest forward turn; its
         centre moves on a circle of half the wheel separation) from its heading towards the
@@ -307,7 +310,15 @@ class UnknownPlanner:
                 seed = shapely.buffer(seed, pad, quad_segs=4)
             region = _region_around(seed, square, cspace.grown)
             if region is not None:
-                return ConvexPolygon.from_vertices(region)
+                # Only the turn and a little room around it: a start set reaching out to the
+                # C-space's edge let the robot cut a corner along it (it came within 8 mm of
+                # obstacle 1 in closed-loop runs, and touched it once).
+                near = shapely.intersection(
+                    shapely.Polygon(region), shapely.buffer(seed, _START_ROOM, quad_segs=2)
+                )
+                near = _polygonal(near)
+                if isinstance(near, shapely.Polygon) and near.area > 0.0:
+                    return ConvexPolygon.from_vertices(np.asarray(near.exterior.coords)[:-1])
         return None
 
     def _with_start_set(

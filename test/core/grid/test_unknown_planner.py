@@ -394,7 +394,10 @@ def test_the_way_back_leaves_room_to_turn() -> None:
     # Stopped in the margin below-right of obstacle 7's corner, heading 68 deg (towards the
     # corner), the plan going east (as in a closed-loop run): the robot cannot reverse, so it
     # must turn right on the spot -- a pivot on the right wheel, whose centre then moves on a
-    # circle of half the wheel separation. The first set holds that whole manoeuvre.
+    # circle of half the wheel separation. The first set holds that turn, to face the path
+    # point 4 waypoints on, and 10 degrees past it.
+    from hierplan.grid.unknown_planner import _heading_error
+
     world = load_world("paper_unknown")
     start = _into_margin(world, CORNERS[1], 0.009)
     heading = np.radians(68.0)
@@ -406,7 +409,9 @@ def test_the_way_back_leaves_room_to_turn() -> None:
     right = np.array([np.sin(heading), -np.cos(heading)])
     pivot = np.array(start[:2]) + half * right
     first = plan.feasible_sets[0]
-    for turn in np.radians(np.linspace(0.0, 68.0, 18)):
+    err = _heading_error((start[0], start[1], float(heading)), [tuple(p) for p in plan.waypoints])
+    assert err < -np.radians(20.0)  # a right turn
+    for turn in np.linspace(0.0, -err + np.radians(10.0), 18):
         a = heading + np.pi / 2.0 - turn  # the centre's angle about the pivot wheel
         centre = pivot + half * np.array([np.cos(a), np.sin(a)])
         assert first.contains(centre, tol=0.0), f"no room to turn {np.degrees(turn):.0f} deg"
@@ -464,7 +469,7 @@ def test_a_start_set_gives_room_in_a_passage() -> None:
     k = max(holding, key=lambda i: plan.feasible_sets[i].margin(start[:2]))
     assert k == holding[-1]
     best = plan.feasible_sets[k]
-    assert best.margin(start[:2]) > 0.05
+    assert best.margin(start[:2]) > 0.015
     err = _heading_error(start, [tuple(p) for p in plan.waypoints])
     half = 0.5 * world.robot.wheel_separation
     side = -1.0 if err < 0 else 1.0
