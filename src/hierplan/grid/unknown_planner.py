@@ -79,7 +79,9 @@ _TURN_BAND = 0.01
 _TURN_MIN = math.radians(30.0)
 #: How far (m) inside the C-space a shortcut past a cell centre behind the robot must stay.
 _SHORTCUT_RESERVE = 0.01
-#: How far (m) a start set reaches beyond its seed (the turn, with its room).
+#: A plan gets a start set when no set holds the start this far (m) from its edge.
+_START_NEED = 0.03
+#: How far (m) a start set reaches beyond its seed's bounding box (the turn, with its room).
 _START_ROOM = 0.015
 #: Room (m) kept around the turn when there is space for it, then less, then none.
 _TURN_PADS = (0.008, 0.004, 0.0)
@@ -284,8 +286,8 @@ class UnknownPlanner:
     ) -> ConvexPolygon | None:
         """A convex set around the start in ``cspace``: ``square`` cut, nearest obstacle
         first, by a line separating each grown obstacle still reaching into it from a *seed*
-        (IRIS's construction with a polygon for the seed), then cut to `_START_ROOM` around
-        the seed. The seed holds the start,
+        (IRIS's construction with a polygon for the seed), then cut to the seed's bounding box
+        grown by `_START_ROOM`. The seed holds the start,
         the first waypoint and the turn the robot -- facing anywhere, unable to reverse --
         needs to face the path: a pivot on its inner wheel (the tightest forward turn; its
         centre moves on a circle of half the wheel separation) from its heading towards the
@@ -313,8 +315,12 @@ class UnknownPlanner:
                 # Only the turn and a little room around it: a start set reaching out to the
                 # C-space's edge let the robot cut a corner along it (it came within 8 mm of
                 # obstacle 1 in closed-loop runs, and touched it once).
+                x0, y0, x1, y1 = shapely.bounds(seed)
                 near = shapely.intersection(
-                    shapely.Polygon(region), shapely.buffer(seed, _START_ROOM, quad_segs=2)
+                    shapely.Polygon(region),
+                    shapely.box(
+                        x0 - _START_ROOM, y0 - _START_ROOM, x1 + _START_ROOM, y1 + _START_ROOM
+                    ),
                 )
                 near = _polygonal(near)
                 if isinstance(near, shapely.Polygon) and near.area > 0.0:
@@ -330,7 +336,8 @@ class UnknownPlanner:
         waypoints: list[tuple[float, float]],
     ) -> list[ConvexPolygon]:
         """``sets`` (Algorithm A's, from the start) with a start set (:meth:`_start_set`)
-        right after the last one holding the start, where it overlaps its neighbours.
+        right after the last one holding the start, where it overlaps its neighbours, when
+        none of them holds the start `_START_NEED` from its edge.
 
         Why: in a passage the triangulation's sets can be slivers a few centimetres wide; a
         robot stopped in one, unable to reverse, had no room to turn and every solve failed
@@ -346,6 +353,11 @@ class UnknownPlanner:
             return sets
         start = waypoints[0]
         holding = [k for k, x in enumerate(sets) if x.contains(start, tol=0.0)]
+        if holding and max(sets[k].margin(start) for k in holding) >= _START_NEED:
+            # Room enough already: a start set, small by design, would be the one the
+            # rhc_planner's first piece gets, and hem the robot in (in a closed-loop run it
+            # drove out of one at full speed and touched obstacle 2).
+            return sets
         k = holding[-1] + 1 if holding else 0
         poly = shapely.Polygon(extra.vertices)
         for j in (k - 1, k):
