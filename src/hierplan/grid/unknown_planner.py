@@ -63,10 +63,10 @@ class UnknownPlannerConfigError(GridQueryError, ValueError):
     in a ``PlanningError``)."""
 
 
-#: How much closer (m) than the start already is to an obstacle the way back may go. Not
-#: more: the localiser's obstacles can be a centimetre smaller than the real ones at corners,
-#: and in a closed-loop run with 1 cm here the robot touched an obstacle.
-_RECOVERY_ROOM = 0.002
+#: How much closer (m) than the start already is to an obstacle the way back may go (room to
+#: turn). Not much more: the localiser's obstacles can be a centimetre smaller than the real
+#: ones at corners, and with 1 cm here a closed-loop run came within 8 mm of obstacle 1.
+_RECOVERY_ROOM = 0.006
 #: Polygonal approximation tolerance (m) of that smaller disc's C-space: the start lies only
 #: millimetres inside it.
 _RECOVERY_TOLERANCE = 0.001

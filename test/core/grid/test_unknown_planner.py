@@ -11,6 +11,7 @@ import shapely.ops
 
 from hierplan.geometry import ConvexPolygon
 from hierplan.grid import UnknownPlanner
+from hierplan.grid.unknown_planner import _RECOVERY_ROOM
 from hierplan.planning import (
     PlanningError,
     PlanRequest,
@@ -225,10 +226,10 @@ def test_start_inside_the_margin_is_led_back(corner: tuple[float, float], depth:
         poly = shapely.Polygon(s.vertices)
         for ob in world.obstacles:
             # Every set is clear by the bare radius, and the way back comes no closer to an
-            # obstacle than the start less 2 mm (1 mm: the polygonal approximation).
+            # obstacle than the start less _RECOVERY_ROOM (1 mm: the polygonal approximation).
             d = poly.distance(shapely.Polygon(ob.vertices))
             assert d >= r - 1e-3
-            assert d >= r + MARGIN - depth - 0.002 - 1e-3
+            assert d >= r + MARGIN - depth - _RECOVERY_ROOM - 1e-3
     for s in plan.feasible_sets:
         # Still convex as the FeasibleSetArray carries it (float32 vertices).
         ConvexPolygon.from_vertices(s.vertices.astype(np.float32))
@@ -429,7 +430,7 @@ def test_stopped_facing_the_corner_goes_no_closer(
     # towards the path from there means going closer to the corner; the camera's obstacles
     # can be a centimetre smaller than the real ones at corners, and a run where the way back
     # allowed 1 cm closer than the start touched the obstacle. So the first set holds the
-    # start and the way out, but comes no closer to any obstacle than the start, less 2 mm.
+    # start and the way out, but comes no closer to any obstacle than the start, less a few mm.
     world = load_world("paper_unknown")
     x, y, _ = _into_margin(world, corner, depth)
     start = (x, y, float(np.radians(heading_deg)))
@@ -439,7 +440,7 @@ def test_stopped_facing_the_corner_goes_no_closer(
     first = plan.feasible_sets[0]
     assert first.contains((x, y), tol=0.0)
     assert first.contains(plan.waypoints[1], tol=0.0)
-    limit = min(clearance, world.robot.radius + MARGIN) - 0.002 - 1e-3  # polygon tolerance
+    limit = min(clearance, world.robot.radius + MARGIN) - _RECOVERY_ROOM - 1e-3  # polygons
     for s in plan.feasible_sets:
         poly = shapely.Polygon(s.vertices)
         for ob in world.obstacles:
