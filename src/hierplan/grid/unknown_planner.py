@@ -11,16 +11,22 @@ configuration space clipped to the sensor square is triangulated and Algorithm A
 it leaves the sensor square. Waypoints are that clipped polyline (m, frame ``map``).
 
 A way back into the configuration space: the planners plan for the robot radius plus a safety
-margin (``request.robot.radius``), and tracking error can carry the robot's centre a few
+margin (``request.robot.radius``), and tracking error (and the localiser's obstacles, up to a
+centimetre smaller than the real ones at corners) can carry the robot's centre a few
 millimetres into that margin, outside the configuration space, although the robot itself is
 clear. With ``recovery_margin`` > 0 such a start (clear of the obstacles by the *bare* radius
 ``request.robot.radius - recovery_margin``, closer than the full one) is not refused: the grid
 search starts from the nearest cell the conservative raster keeps free that a straight segment
-from the start reaches through the bare-radius free space, and the feasible sets are built in
-the configuration space joined with a patch of the bare-radius one around the start. So the
-first set holds the start (for the bare radius), it overlaps the next, and the plan leads back
-into the full configuration space within about a cell. A start inside the bare radius of an
-obstacle is still ``invalid_world``.
+from the start reaches through free space (the same when the raster shuts the robot's own cell
+in), and the first feasible set is IRIS's convex region around a seed -- the start, that cell's
+centre and the pivot on the inner wheel that turns the non-reversing robot towards the path --
+in the configuration space of a disc `_RECOVERY_ROOM` smaller than the start's clearance (never
+below the bare radius), followed by Algorithm A's sets from that cell on. So the first set holds
+the start, overlaps the next, and the plan leads back into the full configuration space within
+about a cell, never much closer to an obstacle than the robot already is. A start inside the
+bare radius of an obstacle is still ``invalid_world``. A start inside the configuration space
+whose sets hold it less than `_START_NEED` from their edges (slivers in a passage) gets such a
+start set too, in the configuration space itself.
 """
 
 from __future__ import annotations
