@@ -85,6 +85,8 @@ _TURN_BAND = 0.01
 _TURN_MIN = math.radians(30.0)
 #: How far (m) inside the C-space a shortcut past a cell centre behind the robot must stay.
 _SHORTCUT_RESERVE = 0.01
+#: Feasible-set constructions (see :class:`UnknownPlanner`).
+_SET_METHODS = ("inflate", "triangles")
 #: A plan gets a start set when no set holds the start this far (m) from its edge.
 _START_NEED = 0.03
 #: How far (m) a start set reaches beyond its seed's bounding box (the turn, with its room).
@@ -123,6 +125,10 @@ class UnknownPlanner:
             space (see the module docstring) instead of being refused.
         start_set: add a large convex set around the start that holds the turn the robot
             needs to face the path (see :meth:`_with_start_set`).
+        sets: ``"inflate"`` (default): one large convex set per segment of the path (straight
+            runs merged) in the sensed C-space, as the known-map planner's default
+            (:func:`feasible_sets_inflated`), Algorithm A's where that is refused;
+            ``"triangles"``: Algorithm A's unions of triangles (the paper's).
 
     Raises:
         UnknownPlannerConfigError: any argument out of range.
@@ -138,6 +144,7 @@ class UnknownPlanner:
         tolerance: float = DEFAULT_TOLERANCE,
         recovery_margin: float = 0.0,
         start_set: bool = True,
+        sets: str = "inflate",
     ) -> None:
         if isinstance(sensor_horizon, bool) or int(sensor_horizon) != sensor_horizon:
             raise UnknownPlannerConfigError(
@@ -175,6 +182,11 @@ class UnknownPlanner:
         self.tolerance = float(tolerance)
         self.recovery_margin = float(recovery_margin)
         self.start_set = bool(start_set)
+        if sets not in _SET_METHODS:
+            raise UnknownPlannerConfigError(
+                f"unknown feasible-set method {sets!r} (have: {', '.join(_SET_METHODS)})"
+            )
+        self.sets = sets
         self.frame: GridFrame | None = None
         self.learned: LearnedMap | None = None
         self._explorer: Explorer | None = None
@@ -258,6 +270,43 @@ class UnknownPlanner:
             list(request.obstacles),
             near,
             min(self.tolerance, _RECOVERY_TOLERANCE),
+        )
+
+    def _sets_on(
+        self,
+        cs: CSpace,
+        box: shapely.Geometry,
+        free: shapely.Geometry,
+        line: list[tuple[float, float]],
+    ) -> list[ConvexPolygon]:
+        """Feasible sets along ``line`` (start, cell centres, end) in the sensed C-space:
+        inflated ones (``sets="inflate"``) or, where those are refused, Algorithm A's.
+
+        Why inflated: around a grown obstacle's rounded corner Algorithm A's sets are small
+        triangles and slivers whose overlaps are thin; the robot, cutting the corner towards a
+        target 4 cells on, stopped at their edge facing the corner in closed-loop runs.
+
+        Raises:
+            PlanningError: Algorithm A failed too.
+        """
+        if self.sets == "inflate" and len(line) >= 2:
+            pts = _merge_straight(line)
+            r = cs.radius
+            w, h = cs.field_size
+            bx0, by0, bx1, by1 = shapely.bounds(box)
+            field = (max(r, bx0), max(r, by0), min(w - r, bx1), min(h - r, by1))
+            if len(pts) >= 2 and field[0] < field[2] and field[1] < field[3]:
+                try:
+                    return feasible_sets_inflated(pts, field, cs.grown, grown_flat=cs.grown_arrays)
+                except PlanningError:
+                    pass  # Algorithm A below
+        return feasible_sets_along_path(
+            free,
+            np.array(line[1:-1]).reshape(-1, 2),
+            line[0],
+            line[-1],
+            grow=self.grow_sets,
+            tolerance=2.0 * self.tolerance,
         )
 
     def _square(
@@ -378,6 +427,7 @@ class UnknownPlanner:
         self,
         request: PlanRequest,
         near: CSpace,
+        cs: CSpace,
         box: shapely.Geometry,
         free: shapely.Geometry,
         waypoints: list[tuple[float, float]],
@@ -410,15 +460,7 @@ class UnknownPlanner:
                 [(sx, sy), (qx, qy)], square, near.grown, grown_flat=near.grown_arrays
             )
         )
-        rest = np.array(waypoints[2:-1]).reshape(-1, 2)
-        on = feasible_sets_along_path(
-            free,
-            rest,
-            (qx, qy),
-            waypoints[-1],
-            grow=self.grow_sets,
-            tolerance=2.0 * self.tolerance,
-        )
+        on = self._sets_on(cs, box, free, waypoints[1:])
         a = shapely.Polygon(back[-1].vertices)
         if not on or a.intersection(shapely.Polygon(on[0].vertices)).area < _MIN_OVERLAP:
             raise PlanningError("the sets of the way back do not overlap the plan's")
@@ -662,7 +704,7 @@ class UnknownPlanner:
                 near = bare_free = None
         if near is not None and bare_free is not None:
             try:
-                sets = self._sets_back(request, near, box, free, line)
+                sets = self._sets_back(request, near, cs, box, free, line)
                 depth = radius - self._start_clearance(request)
                 self.last_note = (
                     f"way back into the C-space from {depth:.3f} m inside the safety margin"
@@ -687,14 +729,17 @@ class UnknownPlanner:
                 # The path runs through cells clear of the exact grown obstacles; the
                 # C-space's polygonal ones are up to `tolerance` larger, so a path hugging an
                 # obstacle may graze them by that much.
-                sets = feasible_sets_along_path(
-                    region,
-                    np.array(mids).reshape(-1, 2),
-                    (sx, sy),
-                    end,
-                    grow=self.grow_sets,
-                    tolerance=2.0 * self.tolerance,
-                )
+                if bare_free is None:
+                    sets = self._sets_on(cs, box, free, line)
+                else:
+                    sets = feasible_sets_along_path(
+                        region,
+                        np.array(mids).reshape(-1, 2),
+                        (sx, sy),
+                        end,
+                        grow=self.grow_sets,
+                        tolerance=2.0 * self.tolerance,
+                    )
                 if self.start_set:
                     sets = self._with_start_set(request, cs, box, sets, line)
             sets = [_strictly_convex(x) for x in sets]
@@ -714,6 +759,23 @@ class UnknownPlanner:
             path_length=length,
             expanded=expanded,
         )
+
+
+def _merge_straight(line: list[tuple[float, float]]) -> list[tuple[float, float]]:
+    """``line`` without repeated points and without the interior points of straight runs."""
+    pts: list[tuple[float, float]] = []
+    for p in line:
+        if not pts or p != pts[-1]:
+            pts.append(p)
+    out = pts[:1]
+    for i in range(1, len(pts) - 1):
+        a, b, c = out[-1], pts[i], pts[i + 1]
+        cross = (b[0] - a[0]) * (c[1] - b[1]) - (b[1] - a[1]) * (c[0] - b[0])
+        if abs(cross) > 1e-12:
+            out.append(b)
+    if len(pts) > 1:
+        out.append(pts[-1])
+    return out
 
 
 def _heading_error(start: tuple[float, float, float], line: list[tuple[float, float]]) -> float:

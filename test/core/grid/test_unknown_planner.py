@@ -64,6 +64,7 @@ def test_registered() -> None:
         ({"grid_resolution": -0.1}, "grid_resolution must be a positive"),
         ({"connectivity": 6}, "connectivity must be 4 or 8"),
         ({"algorithm": "rrt"}, "unknown algorithm"),
+        ({"sets": "iris"}, "unknown feasible-set method"),
         ({"horizon": 3}, "unexpected keyword"),
     ],
 )
@@ -72,10 +73,16 @@ def test_bad_config(config: dict[str, object], match: str) -> None:
         make_planner("unknown", **config)
 
 
-@pytest.mark.parametrize("algorithm", ["dstar-lite", "lpastar", "astar"])
-def test_drives_to_the_goal_on_sensed_sets(algorithm: str) -> None:
+@pytest.mark.parametrize(
+    ("algorithm", "sets"),
+    [("dstar-lite", "inflate"), ("lpastar", "inflate"), ("astar", "inflate"),
+     ("dstar-lite", "triangles")],
+)  # fmt: skip
+def test_drives_to_the_goal_on_sensed_sets(algorithm: str, sets: str) -> None:
     world = load_world("paper_unknown")
-    planner = make_planner("unknown", sensor_horizon=10, grid_resolution=0.05, algorithm=algorithm)
+    planner = make_planner(
+        "unknown", sensor_horizon=10, grid_resolution=0.05, algorithm=algorithm, sets=sets
+    )
     horizon_m = (10 + 1) * 0.05 * np.sqrt(2)  # the square around the robot's cell, generously
     pose = world.start
     for _ in range(200):
@@ -450,13 +457,14 @@ def test_stopped_facing_the_corner_goes_no_closer(
 def test_a_start_set_gives_room_in_a_passage() -> None:
     # Where a closed-loop run stalled, 0.2 m from the nearest obstacle: Algorithm A's set
     # holding the robot there is a sliver across the passage (the robot 8 mm from its edge),
-    # so it had no room to turn. The start set holds it with centimetres to spare, and holds
-    # the pivot that turns it towards the path with the 5 mm the rhc_planner's pivot keeps.
+    # so it had no room to turn. The default sets (inflated, with a start set where needed)
+    # hold it with centimetres to spare, and hold the pivot that turns it towards the path
+    # with the 5 mm the rhc_planner's pivot keeps.
     from hierplan.grid.unknown_planner import _heading_error
 
     world = load_world("paper_unknown")
     start = (0.838, 0.925, float(np.radians(38.0)))
-    plain = UnknownPlanner(recovery_margin=MARGIN, start_set=False).plan(
+    plain = UnknownPlanner(recovery_margin=MARGIN, start_set=False, sets="triangles").plan(
         _margin_request(world, start)
     )
     assert plain.status == "ok", plain.message
@@ -465,11 +473,10 @@ def test_a_start_set_gives_room_in_a_passage() -> None:
     assert plan.status == "ok", plan.message
     _check_sets(plan, world, (10 + 1) * 0.05 * np.sqrt(2))
     holding = [i for i, s in enumerate(plan.feasible_sets) if s.margin(start[:2]) >= 0.0]
-    # The furthest set holding the robot (which the rhc_planner's first piece gets) is the
-    # one holding it best.
-    k = max(holding, key=lambda i: plan.feasible_sets[i].margin(start[:2]))
-    assert k == holding[-1]
-    best = plan.feasible_sets[k]
+    # The furthest set holding the robot (which the rhc_planner's first piece gets) holds it
+    # with room; the pivot (the rhc_planner checks it in the set holding it best) fits.
+    assert plan.feasible_sets[holding[-1]].margin(start[:2]) > 0.015
+    best = max((plan.feasible_sets[i] for i in holding), key=lambda x: x.margin(start[:2]))
     assert best.margin(start[:2]) > 0.015
     err = _heading_error(start, [tuple(p) for p in plan.waypoints])
     half = 0.5 * world.robot.wheel_separation
