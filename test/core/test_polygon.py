@@ -8,6 +8,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from hierplan.geometry import ConvexPolygon, PolygonError, is_convex
+from hierplan.geometry.polygon import _REL_TOL
 
 
 def test_half_planes_describe_the_polygon() -> None:
@@ -60,7 +61,10 @@ def test_hull_of_random_points_is_convex_and_contains_them(pts: list[tuple[float
     verts = arr[hull.vertices][::-1]  # clockwise on purpose
     assert is_convex(verts)
     p = ConvexPolygon.from_vertices(verts)
-    assert p.area == pytest.approx(hull.volume, rel=1e-9)
+    # from_vertices drops (nearly) repeated and collinear vertices within a relative tolerance:
+    # each such drop changes the area by at most _REL_TOL * scale^2.
+    scale = float(np.ptp(verts, axis=0).max())
+    assert p.area == pytest.approx(hull.volume, rel=1e-9, abs=_REL_TOL * scale**2 * len(verts))
     for q in arr:
         assert p.contains(q, tol=1e-7)
 
@@ -126,3 +130,21 @@ def test_intersection_area_matches_geos_on_random_hulls(
         return
     ref = shapely.intersection(ha, hb, grid_size=1e-12).area
     assert a.overlap_area(b) == pytest.approx(ref, abs=1e-9)
+
+
+def test_margins_is_margin_vectorised() -> None:
+    """``margins`` gives each point's ``margin``: the depth inside, minus the distance to the
+    nearest edge segment outside (so also at the corners, where the half-planes alone are not
+    the distance)."""
+    poly = ConvexPolygon.from_vertices(
+        [(0.0, 0.0), (2.0, 0.0), (2.5, 1.0), (1.0, 2.0), (-0.5, 1.0)]
+    )
+    rng = np.random.default_rng(3)
+    pts = rng.uniform(-2.0, 4.0, size=(500, 2))
+    got = poly.margins(pts)
+    assert got.shape == (500,)
+    np.testing.assert_allclose(got, [poly.margin(p) for p in pts], rtol=0, atol=1e-12)
+    assert (got > 0).any()
+    assert (got < 0).any()
+    assert poly.margins([(3.5, 1.0)])[0] == pytest.approx(-1.0)  # beyond the vertex (2.5, 1)
+    assert poly.margins(np.empty((0, 2))).shape == (0,)

@@ -203,10 +203,18 @@ class ConvexPolygon:
         inside = float(np.min(self.b - self.A @ p))
         if inside >= 0:
             return inside
-        # Outside: Euclidean distance to the nearest edge segment.
+        return float(self.margins(p)[0])
+
+    def margins(self, points: ArrayLike) -> FloatArray:
+        """:meth:`margin` of each of ``points`` (k x 2, m), vectorised: the depth inside (> 0),
+        or minus the Euclidean distance to the nearest edge segment outside."""
+        q = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+        inside = (self.b[None, :] - q @ self.A.T).min(axis=1)
         v = self.vertices
-        w = np.roll(v, -1, axis=0)
-        e = w - v
-        t = np.clip(np.einsum("ij,ij->i", p - v, e) / np.einsum("ij,ij->i", e, e), 0.0, 1.0)
-        d = np.hypot(*(v + t[:, None] * e - p).T)
-        return -float(d.min())
+        e = np.roll(v, -1, axis=0) - v
+        rel = q[:, None, :] - v[None, :, :]
+        t = np.clip(np.einsum("pij,ij->pi", rel, e) / np.einsum("ij,ij->i", e, e), 0.0, 1.0)
+        off = rel - t[:, :, None] * e[None, :, :]
+        d = np.hypot(off[:, :, 0], off[:, :, 1]).min(axis=1)
+        out: FloatArray = np.where(inside >= 0.0, inside, -d)
+        return out

@@ -151,15 +151,7 @@ def clearance(world: World, xy: np.ndarray) -> np.ndarray:
     pts = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
     best = np.full(len(pts), math.inf)
     for poly in world.obstacles:
-        # Vectorised ConvexPolygon.margin: distance to the nearest edge outside, minus the
-        # depth inside (the ground truth has thousands of points).
-        v = poly.vertices
-        e = np.roll(v, -1, axis=0) - v
-        rel = pts[:, None, :] - v[None, :, :]
-        t = np.clip(np.einsum("pij,ij->pi", rel, e) / np.einsum("ij,ij->i", e, e), 0.0, 1.0)
-        d = np.hypot(*(rel - t[..., None] * e[None]).transpose(2, 0, 1)).min(axis=1)
-        depth = (poly.b[None, :] - pts @ poly.A.T).min(axis=1)
-        best = np.minimum(best, np.where(depth >= 0, -depth, d))
+        best = np.minimum(best, -poly.margins(pts))
     return np.asarray(best - world.robot.radius, dtype=np.float64)
 
 

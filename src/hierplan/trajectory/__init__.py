@@ -10,7 +10,12 @@ from hierplan.trajectory.certificate import Certificate, certify
 from hierplan.trajectory.errors import PlanInputError, SplineError, TrajectoryError
 from hierplan.trajectory.flatness import FlatState, heading, speed, turn_rate, wheel_speeds
 from hierplan.trajectory.guess import rollout_guess, shifted_guess
-from hierplan.trajectory.monolithic import MonolithicOCP, MonolithicResult
+from hierplan.trajectory.monolithic import (
+    MonolithicOCP,
+    MonolithicPlanner,
+    MonolithicResult,
+    obstacle_clearance,
+)
 from hierplan.trajectory.ocp import SOLVERS, FeasibleSetOCP, InitialState, OCPConfig, OCPResult
 from hierplan.trajectory.rhc import (
     PlannerState,
@@ -30,6 +35,7 @@ __all__ = [
     "FlatState",
     "InitialState",
     "MonolithicOCP",
+    "MonolithicPlanner",
     "MonolithicResult",
     "OCPConfig",
     "OCPResult",
@@ -48,6 +54,7 @@ __all__ = [
     "clamp_wheels",
     "heading",
     "min_clearance",
+    "obstacle_clearance",
     "rollout_guess",
     "shifted_guess",
     "simulate",

@@ -76,23 +76,11 @@ class MonolithicResult:
     min_clearance: float
 
 
-def _distances(poly: ConvexPolygon, q: FloatArray) -> FloatArray:
-    """Euclidean distance (m) of each point of ``q`` (k x 2) to ``poly`` (negative inside)."""
-    v = poly.vertices
-    e = np.roll(v, -1, axis=0) - v
-    rel = q[:, None, :] - v[None, :, :]
-    t = np.clip(np.einsum("mkj,kj->mk", rel, e) / np.einsum("kj,kj->k", e, e), 0.0, 1.0)
-    off = rel - t[:, :, None] * e[None, :, :]
-    d: FloatArray = np.hypot(off[:, :, 0], off[:, :, 1]).min(axis=1)
-    inside = np.max(q @ poly.A.T - poly.b[None, :], axis=1)
-    return np.where(inside <= 0.0, inside, d)
-
-
 def obstacle_clearance(world: World, xy: ArrayLike) -> float:
     """Smallest Euclidean distance (m) from the points ``xy`` (k x 2) to any obstacle of
     ``world`` (negative inside one); ``inf`` without obstacles."""
     q = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
-    return min((float(_distances(poly, q).min()) for poly in world.obstacles), default=math.inf)
+    return min((-float(poly.margins(q).max()) for poly in world.obstacles), default=math.inf)
 
 
 class _MonoStructure:
@@ -374,7 +362,7 @@ class MonolithicOCP:
         r = self.world.robot.radius
         r0 = np.full(max(1, len(obs)), r)
         for o, poly in enumerate(obs):
-            d0 = float(_distances(poly, p0[None, :])[0])
+            d0 = -poly.margin(p0)
             if r - _START_SLACK <= d0 < r:
                 r0[o] = d0 - 1e-6
         acc = np.zeros(2) if state.accel is None else np.asarray(state.accel, dtype=np.float64)

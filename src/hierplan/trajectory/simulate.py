@@ -56,11 +56,13 @@ def min_clearance(world: World, xy: ArrayLike) -> float:
     """Smallest distance (m) from any of the points ``xy`` (k x 2) to any obstacle (negative
     inside) and to the field boundary."""
     pts = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
-    best = math.inf
-    for p in pts:
-        for poly in world.obstacles:
-            best = min(best, -poly.margin(p))
-        best = min(best, p[0], p[1], world.width - p[0], world.height - p[1])
+    if len(pts) == 0:
+        return math.inf
+    edge = np.minimum(np.minimum(pts[:, 0], pts[:, 1]),
+                      np.minimum(world.width - pts[:, 0], world.height - pts[:, 1]))  # fmt: skip
+    best = float(edge.min())
+    for poly in world.obstacles:
+        best = min(best, -float(poly.margins(pts).max()))
     return best
 
 
