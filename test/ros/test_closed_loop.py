@@ -92,16 +92,8 @@ def test_known_scenario_reaches_the_goal(graph: Graph) -> None:
     check_run(out, "paper_known")
 
 
-@pytest.mark.xfail(
-    reason=(
-        "not yet reliable: 2 of 7 real-time runs here reached the goal after the dead-end "
-        "recovery (stuck status, replan request, pivot; 4 of 11 before it, on a loaded "
-        "machine). In all 5 failures the tracking error carried the robot's centre 4-5 mm into "
-        "the 0.02 m safety margin at one of two corners, where no feasible set holds it and "
-        "the global planner finds no path or no sets; see the README's closed-loop notes"
-    ),
-    strict=False,
-)
 def test_unknown_scenario_reaches_the_goal(graph: Graph) -> None:
+    # A real gate since the unknown planner's inflated feasible sets and its way back into
+    # the configuration space (issue #8): before, 2 of 7 runs here reached the goal.
     out = run_demo(graph, unknown=True, time_scale=UNKNOWN_TIME_SCALE, timeout=300.0)
     check_run(out, "paper_unknown")

@@ -5,10 +5,13 @@ The overhead camera sees every obstacle, so this planner itself limits what it u
 :meth:`UnknownPlanner.plan` call it rasterises (conservatively, obstacles grown by the robot
 radius) only the square of ``sensor_horizon`` cells around the robot, adds what it saw to its
 learned grid (unknown cells are assumed free), and replans incrementally with D* Lite (or LPA*,
-or A* from scratch). The feasible sets come from the sensed region only: the exact free
-configuration space clipped to the sensor square is triangulated and Algorithm A
-(:func:`hierplan.planning.feasible_sets_along_path`) runs on the projected grid path, cut where
-it leaves the sensor square. Waypoints are that clipped polyline (m, frame ``map``).
+or A* from scratch). The feasible sets come from the sensed region only, along the projected
+grid path cut where it leaves the sensor square: by default one large convex set per segment
+(straight runs merged; :func:`hierplan.planning.feasible_sets_inflated`, as the known-map
+planner), cut by the grown obstacles inside the sensor square; with ``sets="triangles"`` the
+paper's Algorithm A (:func:`hierplan.planning.feasible_sets_along_path`) on the triangulated
+free configuration space clipped to the square. Waypoints are that clipped polyline (m, frame
+``map``).
 
 A way back into the configuration space: the planners plan for the robot radius plus a safety
 margin (``request.robot.radius``), and tracking error (and the localiser's obstacles, up to a
