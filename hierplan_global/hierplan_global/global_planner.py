@@ -533,7 +533,10 @@ class GlobalPlannerNode(Node):
 
 def main(args: list[str] | None = None) -> None:
     """Entry point: ``ros2 run hierplan_global global_planner``."""
-    run_node(GlobalPlannerNode, args)
+    # Single-threaded: every callback but the parameter services shares one mutually exclusive
+    # group, so a multi-threaded executor only answered parameter requests during a plan, at
+    # the CPU cost of its spin loop for every pose.
+    run_node(GlobalPlannerNode, args, threads=1)
 
 
 if __name__ == "__main__":

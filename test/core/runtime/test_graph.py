@@ -77,6 +77,11 @@ def test_unknown_scenario_and_overrides(tmp_path: Path) -> None:
     assert by["global_planner"]["mode"] == "unknown"
     assert by["sim_camera"]["world_file"] == "paper_unknown"
     assert float(by["global_planner"]["robot_radius"]) == pytest.approx(0.09 + 0.02)  # margin
+    # The way back into the C-space may use exactly the margin the graph added.
+    assert float(by["global_planner"]["recovery_margin"]) == pytest.approx(0.02)
+    wide = scenario_graph(GraphConfig(unknown=True, safety_margin=0.03), root=tmp_path)
+    gp = params_of(next(s for s in wide if s.name == "global_planner").argv)
+    assert float(gp["recovery_margin"]) == pytest.approx(0.03)
     assert float(by["global_planner"]["grid_resolution"]) == pytest.approx(2.5 / 50)
     assert by["global_planner"]["sensor_horizon"] == "10"
     assert by["rhc_planner"]["horizon"] == "2.5"
