@@ -40,6 +40,7 @@ executor, so the process fails as it would from a callback.
 from __future__ import annotations
 
 import math
+import sys
 import threading
 import time
 from dataclasses import dataclass
@@ -840,6 +841,10 @@ class RhcPlannerNode(Node):
 
 def main(args: list[str] | None = None) -> None:
     """Entry point of ``ros2 run hierplan_mid rhc_planner``."""
+    # Two Python threads share the GIL here (the executor's and the solver's): hand it over
+    # within 1 ms, not CPython's default 5 ms, so a pose or a command tick does not wait out
+    # the other thread's slice.
+    sys.setswitchinterval(0.001)
     run_node(RhcPlannerNode, args, threads=1)  # the solves have their own thread
 
 
