@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from hierplan.geometry import ConvexPolygon, PolygonError, is_convex
+from hierplan.geometry import ConvexPolygon, PolygonError, is_convex, signed_area
 from hierplan.geometry.polygon import _REL_TOL
 
 
@@ -148,3 +148,20 @@ def test_margins_is_margin_vectorised() -> None:
     assert (got < 0).any()
     assert poly.margins([(3.5, 1.0)])[0] == pytest.approx(-1.0)  # beyond the vertex (2.5, 1)
     assert poly.margins(np.empty((0, 2))).shape == (0,)
+
+
+def test_clip_halfplane() -> None:
+    """Cutting a convex polygon by a half-plane: unchanged when inside, empty when outside,
+    otherwise the polygon's part on the inner side."""
+    from hierplan.geometry import clip_halfplane
+
+    sq = ConvexPolygon.from_vertices([(0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0)]).vertices
+    n = np.array([1.0, 1.0]) / np.sqrt(2.0)
+    assert np.array_equal(clip_halfplane(sq, n, 5.0), sq)
+    assert clip_halfplane(sq, n, -1.0).shape == (0, 2)
+    half = clip_halfplane(sq, n, float(n @ (0.5, 0.5)))
+    cut = ConvexPolygon.from_vertices(half)
+    assert cut.area == pytest.approx(0.5)
+    # Touching in a corner only: no area left (possibly repeated corner points).
+    touch = clip_halfplane(sq, n, 0.0)
+    assert abs(signed_area(touch)) < 1e-15

@@ -3,12 +3,19 @@
 from __future__ import annotations
 
 from hierplan.geometry.errors import GeometryError, PolygonError
-from hierplan.geometry.polygon import ConvexPolygon, halfplanes, is_convex, signed_area
+from hierplan.geometry.polygon import (
+    ConvexPolygon,
+    clip_halfplane,
+    halfplanes,
+    is_convex,
+    signed_area,
+)
 
 __all__ = [
     "ConvexPolygon",
     "GeometryError",
     "PolygonError",
+    "clip_halfplane",
     "halfplanes",
     "is_convex",
     "signed_area",

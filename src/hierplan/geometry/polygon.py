@@ -79,6 +79,25 @@ def halfplanes(ccw_vertices: ArrayLike) -> tuple[FloatArray, FloatArray]:
     return A, b
 
 
+def clip_halfplane(poly: FloatArray, n: FloatArray, c: float) -> FloatArray:
+    """The convex polygon ``poly`` (k x 2, ccw) cut by the half-plane ``n . x <= c`` (k' x 2;
+    0 x 2 when it lies wholly outside)."""
+    s = poly @ n - c
+    if np.all(s <= 0.0):
+        return poly
+    if np.all(s > 0.0):
+        return np.zeros((0, 2))
+    out: list[FloatArray] = []
+    k = poly.shape[0]
+    for i in range(k):
+        j = (i + 1) % k
+        if s[i] <= 0.0:
+            out.append(poly[i])
+        if (s[i] <= 0.0) != (s[j] <= 0.0):
+            out.append(poly[i] + s[i] / (s[i] - s[j]) * (poly[j] - poly[i]))
+    return np.array(out).reshape(-1, 2)
+
+
 def _drop_collinear(v: FloatArray) -> FloatArray:
     scale = float(np.ptp(v, axis=0).max())
     # Remove repeated vertices first, then vertices whose two edges are collinear.

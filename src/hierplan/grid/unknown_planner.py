@@ -44,7 +44,7 @@ import numpy as np
 import shapely
 import shapely.ops
 
-from hierplan.geometry import ConvexPolygon, PolygonError
+from hierplan.geometry import ConvexPolygon, PolygonError, clip_halfplane
 from hierplan.grid.errors import GridQueryError
 from hierplan.grid.explore import Explorer, LearnedMap
 from hierplan.grid.occupancy import GridFrame, rasterize_window
@@ -844,26 +844,12 @@ def _region_around(
             return None
         ps, po = shapely.ops.nearest_points(seed, ob)
         n = np.array([po.x - ps.x, po.y - ps.y]) / dist
-        region = _clip_halfplane(region, n, float(n @ np.array([po.x, po.y])))
+        region = clip_halfplane(region, n, float(n @ np.array([po.x, po.y])))
         if region.shape[0] < 3:
             return None
     if not shapely.Polygon(region).buffer(1e-9).covers(seed):
         return None
     return region
-
-
-def _clip_halfplane(poly: np.ndarray, n: np.ndarray, c: float) -> np.ndarray:
-    """The convex polygon ``poly`` (k x 2, ccw) cut to the half-plane ``n . x <= c``."""
-    s = poly @ n - c
-    out: list[np.ndarray] = []
-    k = poly.shape[0]
-    for i in range(k):
-        j = (i + 1) % k
-        if s[i] <= 0.0:
-            out.append(poly[i])
-        if (s[i] <= 0.0) != (s[j] <= 0.0):
-            out.append(poly[i] + s[i] / (s[i] - s[j]) * (poly[j] - poly[i]))
-    return np.array(out).reshape(-1, 2)
 
 
 def _strictly_convex(p: ConvexPolygon) -> ConvexPolygon:

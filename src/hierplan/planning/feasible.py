@@ -25,7 +25,7 @@ import numpy as np
 import shapely
 from numpy.typing import ArrayLike, NDArray
 
-from hierplan.geometry import ConvexPolygon
+from hierplan.geometry import ConvexPolygon, clip_halfplane
 from hierplan.planning import native
 from hierplan.planning.errors import PathOutsideFreeSpaceError, PlanningError
 from hierplan.planning.triangulation import Triangulation, triangulate
@@ -414,24 +414,6 @@ def feasible_sets_along_path(
 # grown obstacle and is typically as wide as the gap between the obstacles around the segment.
 
 
-def _clip(poly: FloatArray, n: FloatArray, c: float) -> FloatArray:
-    """The convex polygon ``poly`` (k x 2, ccw) cut by the half-plane ``n . x <= c``."""
-    s = poly @ n - c
-    if np.all(s <= 0.0):
-        return poly
-    if np.all(s > 0.0):
-        return np.zeros((0, 2))
-    out: list[FloatArray] = []
-    k = poly.shape[0]
-    for i in range(k):
-        j = (i + 1) % k
-        if s[i] <= 0.0:
-            out.append(poly[i])
-        if (s[i] <= 0.0) != (s[j] <= 0.0):
-            out.append(poly[i] + s[i] / (s[i] - s[j]) * (poly[j] - poly[i]))
-    return np.array(out)
-
-
 def _point_segments(p: FloatArray, s0: FloatArray, s1: FloatArray) -> FloatArray:
     """Nearest points to ``p`` (... x 2) on the segments ``s0 -> s1`` (broadcast)."""
     d = s1 - s0
@@ -551,7 +533,7 @@ def _segment_region(
                 # obstacle already outside would only throw free space away.
                 continue
             n, c = _separating_line(a, b, V, i, tol)
-            region = _clip(region, n, c)
+            region = clip_halfplane(region, n, c)
             pos += int(h) + 1
             cut = True
             break
@@ -636,7 +618,7 @@ def _overlap_area(p: FloatArray, q: FloatArray) -> float:
         if ln == 0.0:
             continue
         n = np.array([e[1], -e[0]]) / ln
-        out = _clip(out, n, float(n @ q[i]))
+        out = clip_halfplane(out, n, float(n @ q[i]))
         if out.shape[0] < 3:
             return 0.0
     pts = [(float(x), float(y)) for x, y in out]
