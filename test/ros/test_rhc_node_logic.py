@@ -115,7 +115,11 @@ def test_an_error_in_the_solver_thread_stops_the_wheels_and_fails_the_spin(node:
     ex = SingleThreadedExecutor()
     ex.add_node(node)
     deadline = time.monotonic() + 10.0
-    with pytest.raises(RuntimeError, match="boom"):
+
+    def spin_for_ten_seconds() -> None:
         while time.monotonic() < deadline:
             ex.spin_once(timeout_sec=0.1)
+
+    with pytest.raises(RuntimeError, match="boom"):
+        spin_for_ten_seconds()
     ex.remove_node(node)
