@@ -13,6 +13,7 @@ from rclpy.executors import (
     MultiThreadedExecutor,
     SingleThreadedExecutor,
 )
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy_impl
 from rclpy.node import Node
 
 from hierplan.ros.qos import STATUS
@@ -72,8 +73,15 @@ def run_node(
     its Python spin loop (the localiser fed at 30 fps took 0.80 CPU-s/s with it, 0.31 without;
     its detection itself takes about 0.01).
 
-    Ctrl-C (SIGINT) and an external shutdown end the spin; ``on_shutdown()`` of the node, when it
-    has one, runs before the node is destroyed (e.g. to send MotorOff).
+    Ctrl-C (SIGINT), SIGTERM and an external shutdown end the spin; ``on_shutdown()`` of the
+    node, when it has one, runs before the node is destroyed (e.g. to send MotorOff), and the
+    process exits 0.
+
+    rclpy's signal handler shuts the context down from another thread, so the spin can meet the
+    dead context half-way: building its wait set, or a callback publishing. rcl then raises an
+    ``RCLError`` ("the given context is not valid") instead of ``ExternalShutdownException``. An
+    ``RCLError`` after the context was shut down is that race and ends the spin like a shutdown;
+    one while the context is still valid is a real error and propagates.
     """
     rclpy.init(args=list(args) if args is not None else sys.argv)
     node: Any = None
@@ -86,6 +94,9 @@ def run_node(
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except _rclpy_impl.RCLError:
+        if rclpy.ok():
+            raise
     finally:
         if node is not None:
             hook = getattr(node, "on_shutdown", None)
