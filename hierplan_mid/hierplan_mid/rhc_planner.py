@@ -50,6 +50,7 @@ from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Point, PoseStamped
 from rcl_interfaces.msg import (
     FloatingPointRange,
+    IntegerRange,
     ParameterDescriptor,
     ParameterType,
     SetParametersResult,
@@ -69,7 +70,7 @@ from hierplan.trajectory import (
     clamp_wheels,
     wheel_speeds,
 )
-from hierplan.trajectory.ocp import SOLVERS, OCPConfig
+from hierplan.trajectory.ocp import QP_SOLVERS, SOLVERS, OCPConfig
 from hierplan.world import Robot
 from hierplan_msgs.msg import BSplineTrajectory, FeasibleSetArray, PlannerStatus, WheelSpeeds
 
@@ -266,7 +267,15 @@ def plan_pivot(
 #: safety margin on the robot radius).
 _PIVOT_MARGIN = 0.005
 
-_STRUCTURAL = {"horizon", "max_wheel_speed", "min_wheel_speed", "wheel_separation", "solver"}
+_STRUCTURAL = {
+    "horizon",
+    "max_wheel_speed",
+    "min_wheel_speed",
+    "wheel_separation",
+    "solver",
+    "qp_solver",
+    "sqp_max_iter",
+}
 
 
 class RhcPlannerNode(Node):
@@ -301,6 +310,26 @@ class RhcPlannerNode(Node):
             ParameterDescriptor(
                 description=f"NLP solver of the warm steps: {', '.join(SOLVERS)}",
                 type=ParameterType.PARAMETER_STRING,
+            ),
+        )
+        self.declare_parameter(
+            "qp_solver",
+            OCPConfig().qp_solver,
+            ParameterDescriptor(
+                description=f"QP solver of the SQP: {', '.join(QP_SOLVERS)}",
+                type=ParameterType.PARAMETER_STRING,
+            ),
+        )
+        self.declare_parameter(
+            "sqp_max_iter",
+            OCPConfig().sqp_max_iter,
+            ParameterDescriptor(
+                description=(
+                    "SQP iteration limit per solve: a plan that stops at it is followed when it "
+                    "passes the certificate, else IPOPT takes over (bounds the slow steps)"
+                ),
+                type=ParameterType.PARAMETER_INTEGER,
+                integer_range=[IntegerRange(from_value=1, to_value=100, step=1)],
             ),
         )
         self.add_on_set_parameters_callback(self._on_params)
@@ -356,11 +385,15 @@ class RhcPlannerNode(Node):
 
     def _on_params(self, params: list[Any]) -> SetParametersResult:
         new = {p.name: p.value for p in params}
-        cur = {n: self._p(n) for n in (*_RANGES, "solver")}
+        cur = {n: self._p(n) for n in (*_RANGES, "solver", "qp_solver")}
         cur.update(new)
         if cur["solver"] not in SOLVERS:
             return SetParametersResult(
                 successful=False, reason=f"solver must be one of {', '.join(SOLVERS)}"
+            )
+        if cur["qp_solver"] not in QP_SOLVERS:
+            return SetParametersResult(
+                successful=False, reason=f"qp_solver must be one of {', '.join(QP_SOLVERS)}"
             )
         if cur["min_wheel_speed"] > cur["max_wheel_speed"]:
             return SetParametersResult(
@@ -382,7 +415,12 @@ class RhcPlannerNode(Node):
         cfg = RHCConfig(
             period=self._p("period"),
             goal_tolerance=self._p("goal_tolerance"),
-            ocp=OCPConfig(horizon=self._p("horizon"), solver=self._p("solver")),
+            ocp=OCPConfig(
+                horizon=self._p("horizon"),
+                solver=self._p("solver"),
+                qp_solver=self._p("qp_solver"),
+                sqp_max_iter=self._p("sqp_max_iter"),
+            ),
         )
         planner = RecedingHorizonPlanner(robot, cfg)
         # Building every solver structure takes ~2 s of CPU (much longer in wall time on a

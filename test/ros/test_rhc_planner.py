@@ -151,6 +151,15 @@ def test_out_of_range_parameter_is_refused(graph: Graph, probe: Probe) -> None:
     )
     assert not bad_solver.successful
     assert "solver" in bad_solver.reason
+    bad_qp = set_param(
+        "qp_solver", ParameterValue(type=ParameterType.PARAMETER_STRING, string_value="gurobi")
+    )
+    assert not bad_qp.successful
+    assert "qp_solver" in bad_qp.reason
+    bad_iter = set_param(
+        "sqp_max_iter", ParameterValue(type=ParameterType.PARAMETER_INTEGER, integer_value=0)
+    )
+    assert not bad_iter.successful
     ok = set_param(
         "goal_tolerance", ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=0.1)
     )

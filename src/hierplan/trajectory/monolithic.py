@@ -193,6 +193,8 @@ class _MonoStructure:
                 "sqpmethod",
                 cfg.sqp_max_iter,
                 warm=True,
+                # Its benchmark (dense QPs, slower than its IPOPT) was measured with qpOASES.
+                qpsol="qpoases",
             )
 
     @property

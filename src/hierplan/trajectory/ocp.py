@@ -37,7 +37,7 @@ done by the OCP but by the controlled stop of :mod:`hierplan.trajectory.rhc`.
 
 The NLP is built once per structure (spline, collocation, the padded number of set edges) as
 CasADi ``nlpsol`` Functions and called with parameters, warm-started from a guess: by default
-CasADi's SQP (``sqpmethod``, BFGS, qpOASES) on a preconditioned copy of the problem, with IPOPT
+CasADi's SQP (``sqpmethod``, BFGS, DAQP) on a preconditioned copy of the problem, with IPOPT
 as the fallback of every solve that does not end certified; ``solver="ipopt"`` uses IPOPT
 alone. See :func:`_build` for the measured reasons.
 """
@@ -62,12 +62,23 @@ from hierplan.trajectory.certificate import Certificate, certify
 from hierplan.trajectory.errors import PlanInputError
 from hierplan.world import Robot
 
-__all__ = ["SOLVERS", "FeasibleSetOCP", "InitialState", "OCPConfig", "OCPResult", "quiet"]
+__all__ = [
+    "QP_SOLVERS",
+    "SOLVERS",
+    "FeasibleSetOCP",
+    "InitialState",
+    "OCPConfig",
+    "OCPResult",
+    "quiet",
+]
 
 FloatArray = NDArray[np.float64]
 
 #: Solver back ends accepted by :class:`OCPConfig` (``nlpsol`` plugin names).
 SOLVERS = ("sqpmethod", "ipopt")
+
+#: QP solvers of the SQP accepted by :class:`OCPConfig` (``conic`` plugin names).
+QP_SOLVERS = ("daqp", "qpoases")
 
 
 @contextlib.contextmanager
@@ -101,11 +112,15 @@ class OCPConfig:
             ``u_max`` so the dense-grid certificate holds between collocation points.
         set_margin: metres kept between the control points and the set boundaries.
         accel_weight: weight of the acceleration smoothness term.
-        solver: ``"sqpmethod"`` (the default: CasADi's SQP with qpOASES QPs on a
-            preconditioned problem, with IPOPT as the fallback of every failed solve) or
-            ``"ipopt"`` (IPOPT only). See :func:`_build` for why.
+        solver: ``"sqpmethod"`` (the default: CasADi's SQP on a preconditioned problem, with
+            IPOPT as the fallback of every solve that does not end certified) or ``"ipopt"``
+            (IPOPT only). See :func:`_build` for why.
+        qp_solver: the SQP's QP solver, ``"daqp"`` (the default) or ``"qpoases"``.
         max_iter: IPOPT iteration limit.
-        sqp_max_iter: SQP iteration limit (a warm step needs 2-5; beyond this IPOPT takes over).
+        sqp_max_iter: SQP iteration limit. A warm step needs 2-5 iterations; one that stops at
+            the limit is followed when its plan passes the certificate (the next step goes on
+            from it, as in a real-time iteration), else IPOPT takes over. The limit bounds the
+            solve time of the hard steps (see :func:`_build`).
         fast_cold: with ``solver="sqpmethod"``, try the SQP on cold solves too (first plan,
             retries) before IPOPT.
         max_set_edges: the largest set edge count :meth:`FeasibleSetOCP.warm_up` builds
@@ -125,8 +140,9 @@ class OCPConfig:
     set_margin: float = 1e-3
     accel_weight: float = 1e-2
     solver: str = "sqpmethod"
+    qp_solver: str = "daqp"
     max_iter: int = 40
-    sqp_max_iter: int = 20
+    sqp_max_iter: int = 6
     max_set_edges: int = 6
     continuity_weight: float = 10.0
     fast_cold: bool = True
@@ -150,6 +166,10 @@ class OCPConfig:
         """Raise :class:`PlanInputError` naming the first unusable field."""
         if self.solver not in SOLVERS:
             raise PlanInputError(f"solver must be one of {', '.join(SOLVERS)}, got {self.solver!r}")
+        if self.qp_solver not in QP_SOLVERS:
+            raise PlanInputError(
+                f"qp_solver must be one of {', '.join(QP_SOLVERS)}, got {self.qp_solver!r}"
+            )
         if self.smoothness < 2:
             raise PlanInputError(
                 f"smoothness must be >= 2 (wheel speeds need S''), got {self.smoothness}"
@@ -322,7 +342,11 @@ class _Structure:
             xfull = ca.vertcat(P[0], xf[: n - 1], P[1], xf[n - 1 :])
             f2, g2 = fg(xfull, P)
             self.warm_solver = _build(
-                {"x": z, "p": P, "f": f2, "g": g2}, cfg.solver, cfg.sqp_max_iter, warm=True
+                {"x": z, "p": P, "f": f2, "g": g2},
+                cfg.solver,
+                cfg.sqp_max_iter,
+                warm=True,
+                qpsol=cfg.qp_solver,
             )
         self.n, self.N, self.n_ineq, self.ng = n, N, n_ineq, int(G.shape[0])
         self.vmin, self.umax = vmin, umax
@@ -339,16 +363,24 @@ _USABLE = (
 )
 
 
-def _build(nlp: dict[str, Any], solver: str, max_iter: int, warm: bool) -> Any:
+def _build(nlp: dict[str, Any], solver: str, max_iter: int, warm: bool, qpsol: str = "daqp") -> Any:
     """A CasADi ``nlpsol`` for ``nlp`` with the solver's prints silenced.
 
     ``"sqpmethod"`` is CasADi's SQP with a BFGS Hessian (always positive definite, so no
-    convexification of the indefinite Lagrangian is needed) and the dense active-set QP solver
-    qpOASES. It is called on the preconditioned problem of :class:`_Structure` (cost Hessian =
-    identity, where BFGS starts), so a warm receding-horizon step takes 2-5 iterations of a few
-    tenths of a millisecond; IPOPT needs 7-15 iterations and several milliseconds of fixed
-    overhead per call (measured in bench_trajectory). DAQP as the QP solver was slower per
-    iteration here, OSQP and qrqp did not converge reliably.
+    convexification of the indefinite Lagrangian is needed) and a dense active-set QP solver,
+    ``qpsol``. It is called on the preconditioned problem of :class:`_Structure` (cost Hessian =
+    identity, where BFGS starts), so a warm receding-horizon step takes 2-5 iterations; IPOPT
+    needs 7-15 iterations and several milliseconds of fixed overhead per call (measured in
+    bench_trajectory).
+
+    The QP solver decides the slow steps. Offline closed loop over the paper world and five
+    random 6-obstacle worlds, CPU per step (same goals reached, no failed step, no IPOPT
+    fallback in any): qpOASES with 20 SQP iterations p50 3.2 / p99 18.1 / max 42.8 ms (a
+    hard step can take 6 ms per iteration: qpOASES' warm-started working set has to change a
+    lot); DAQP with 20: 2.6 / 13.2 / 31.7 ms; DAQP with 6: 2.8 / 5.0 / 5.5 ms. qpOASES with
+    10 iterations was no better than with 20 (its time is in the few iterations of the hard
+    steps), OSQP and qrqp did not converge reliably, proxqp and HiGHS were 10x slower, and
+    HPIPM's interface does not take this constraint structure.
     """
     if solver == "ipopt":
         # A loose tolerance and the adaptive barrier update: about 40 % less CPU per step on
@@ -397,8 +429,12 @@ def _build(nlp: dict[str, Any], solver: str, max_iter: int, warm: bool) -> Any:
             # what makes it safe is the certificate, not the last digit of the cost.
             "tol_pr": 1e-7,
             "tol_du": 1e-3,
-            "qpsol": "qpoases",
-            "qpsol_options": {"printLevel": "none", "error_on_fail": False},
+            "qpsol": qpsol,
+            "qpsol_options": (
+                {"printLevel": "none", "error_on_fail": False}
+                if qpsol == "qpoases"
+                else {"error_on_fail": False}
+            ),
         }
     with quiet():  # qpOASES prints a banner when it is created
         return ca.nlpsol("ocp", solver, nlp, opts)

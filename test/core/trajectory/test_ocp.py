@@ -115,11 +115,19 @@ def test_bad_inputs_raise(ocp: FeasibleSetOCP) -> None:
         ocp.solve(InitialState(0.3, 0.3, 0), (1, float("inf")), [L_SETS[0]] * 8, guess)
     with pytest.raises(PlanInputError, match="solver"):
         FeasibleSetOCP(ROBOT, OCPConfig(solver="snopt"))
+    with pytest.raises(PlanInputError, match="qp_solver"):
+        FeasibleSetOCP(ROBOT, OCPConfig(qp_solver="gurobi"))
+    with pytest.raises(PlanInputError, match="sqp_max_iter"):
+        FeasibleSetOCP(ROBOT, OCPConfig(sqp_max_iter=0))
 
 
-def test_sqp_and_ipopt_find_the_same_plan() -> None:
-    # The SQP runs on a preconditioned copy of the problem; it must be the same problem.
-    sqp = FeasibleSetOCP(ROBOT, OCPConfig(solver="sqpmethod", fast_cold=True))
+@pytest.mark.parametrize("qp_solver", ["daqp", "qpoases"])
+def test_sqp_and_ipopt_find_the_same_plan(qp_solver: str) -> None:
+    # The SQP runs on a preconditioned copy of the problem; it must be the same problem. (Cold
+    # solves get enough iterations here to converge: the limit is for warm steps.)
+    sqp = FeasibleSetOCP(
+        ROBOT, OCPConfig(solver="sqpmethod", qp_solver=qp_solver, sqp_max_iter=30, fast_cold=True)
+    )
     ipopt = FeasibleSetOCP(ROBOT, OCPConfig(solver="ipopt"))
     for theta in (0.0, 2.0):
         a, b = _solve(sqp, theta), _solve(ipopt, theta)

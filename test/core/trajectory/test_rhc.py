@@ -123,3 +123,25 @@ def test_closed_loop_on_the_l_corridor_reaches_the_goal(theta: float) -> None:
     assert u.max() <= world.robot.max_wheel_speed
     end = res.samples[-1]
     assert math.hypot(end.x - 1.75, end.y - 1.8) < 0.1
+
+
+def test_steps_stopped_by_the_sqp_iteration_limit_are_followed_only_when_certified() -> None:
+    # Two SQP iterations are too few for many steps of this run: those that stop at the limit
+    # and pass the certificate are followed (the next step goes on from them), the others go
+    # to IPOPT. Either way, every followed plan is certified and the robot reaches the goal.
+    from hierplan.trajectory import OCPConfig
+    from hierplan.trajectory.certificate import certify
+
+    world = l_world(0.0)
+    cfg = RHCConfig(ocp=OCPConfig(sqp_max_iter=2))
+    res = simulate(world, L_SETS, [(0.3, 0.3), *L_WAYPOINTS[1:]], cfg)
+    assert res.reached_goal, res.message
+    stopped = [r for r in res.reports if r.solver_status == "Maximum_Iterations_Exceeded"]
+    assert stopped, "no step stopped at the iteration limit: the test does not test it"
+    for rep in stopped:
+        assert rep.state is PlannerState.OK
+        assert rep.trajectory is not None
+        sets = [L_SETS[k] for k in rep.piece_sets]
+        assert certify(rep.trajectory, sets, world.robot).ok
+    xy = np.array([(s.x, s.y) for s in res.samples])
+    assert min_clearance(world, xy) >= world.robot.radius
