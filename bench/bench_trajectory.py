@@ -20,8 +20,12 @@
    goal reached, no collision (clearance >= radius - 1 mm) and every command within the wheel
    limits. ``--mono-sqp-loop`` adds the monolithic loop with the SQP (6 obstacles).
 
+4. ``--qp-compare`` (alone): the closed loops of 1. once per SQP variant (QP solver DAQP or
+   qpOASES, SQP iteration limit), pooled: CPU per step p50 / p90 / p99 / max, SQP iterations,
+   goals, failed steps and IPOPT fallbacks (``out/bench/trajectory_qp.json``).
+
 ``python -m bench.bench_trajectory [--loops N] [--instances K] [--quick] [--no-rhc-compare]
-[--rhc-worlds K] [--mono-sqp-loop]``; prints Markdown tables and writes
+[--rhc-worlds K] [--mono-sqp-loop] [--qp-compare]``; prints Markdown tables and writes
 ``out/bench/trajectory.json``.
 """
 
@@ -84,15 +88,16 @@ class _TimedPlanner(RecedingHorizonPlanner):
         return rep
 
 
-def rhc_loops(worlds: list[World]) -> list[dict[str, Any]]:
-    """Closed loop on each world: per-step solve times, outcome, clearance."""
+def rhc_loops(worlds: list[World], ocp: OCPConfig | None = None) -> list[dict[str, Any]]:
+    """Closed loop on each world: per-step solve times, outcome, clearance (``ocp``: the OCP
+    configuration, default :class:`OCPConfig`)."""
     rows = []
     for w in worlds:
         plan = plan_known(w)
         if plan.status != "ok":
             rows.append({"world": w.name, "status": plan.status})
             continue
-        planner = _TimedPlanner(w.robot, RHCConfig())
+        planner = _TimedPlanner(w.robot, RHCConfig(ocp=ocp or OCPConfig()))
         c0 = time.process_time()
         planner.ocp.warm_up()  # as the node does before its first solve
         warm_up_s = time.process_time() - c0
@@ -118,9 +123,44 @@ def rhc_loops(worlds: list[World]) -> list[dict[str, Any]]:
                 "step_cpu_ms": planner.step_cpu_ms,
                 "warm_up_cpu_s": warm_up_s,
                 "fallback_steps": sum("IPOPT" in r.solver_status for r in res.reports),
+                "iterations": [r.iterations for r in res.reports if r.solve_ms > 0],
             }
         )
     return rows
+
+
+#: The SQP variants of ``--qp-compare``: (QP solver, SQP iteration limit).
+QP_VARIANTS = (("qpoases", 20), ("qpoases", 10), ("daqp", 20), ("daqp", 10), ("daqp", 6))
+
+
+def qp_compare(worlds: list[World]) -> list[dict[str, Any]]:
+    """The offline closed loop on ``worlds`` once per SQP variant of :data:`QP_VARIANTS`:
+    pooled per-step CPU percentiles, SQP iterations, goals, failed steps, IPOPT fallbacks."""
+    out = []
+    for qp, limit in QP_VARIANTS:
+        print(f"  {qp}, at most {limit} SQP iterations", flush=True)
+        rows = [
+            r
+            for r in rhc_loops(worlds, OCPConfig(qp_solver=qp, sqp_max_iter=limit))
+            if r["status"] == "ok"
+        ]
+        cpu = [v for r in rows for v in r["cpu_ms"]]
+        its = [float(v) for r in rows for v in r["iterations"]]
+        out.append(
+            {
+                "qp_solver": qp,
+                "sqp_max_iter": limit,
+                "worlds": len(rows),
+                "goals": sum(bool(r["reached_goal"]) for r in rows),
+                "steps": len(cpu),
+                "failed_steps": sum(int(r["failed_steps"]) for r in rows),
+                "fallback_steps": sum(int(r["fallback_steps"]) for r in rows),
+                "cpu_ms": {q: _pct(cpu, q) for q in (50, 90, 99, 100)},
+                "iterations": {q: _pct(its, q) for q in (50, 99)},
+                "sim_time_s": [round(float(r["sim_time_s"]), 2) for r in rows],
+            }
+        )
+    return out
 
 
 def _instances(w: World, plan: Any, k: int) -> list[tuple[tuple[float, float, float], Any, int]]:
@@ -315,12 +355,39 @@ def main(argv: list[str]) -> None:
     ap.add_argument(
         "--mono-sqp-loop", action="store_true", help="also the monolithic loop with the SQP (6)"
     )
+    ap.add_argument(
+        "--qp-compare",
+        action="store_true",
+        help="only the closed loops once per SQP variant (QP solver, iteration limit)",
+    )
     a = ap.parse_args(argv)
     load0 = os.getloadavg()
     print(f"load average at start: {load0[0]:.2f} {load0[1]:.2f} {load0[2]:.2f}", flush=True)
     worlds = [load_world("paper_known")]
     if not a.quick:
         worlds += [random_world(6, 100 + s) for s in range(a.loops)]
+    if a.qp_compare:
+        print("closed loops per SQP variant ...", flush=True)
+        qp_rows = qp_compare(worlds)
+        print("\n### SQP variants in the offline closed loop (pooled over the worlds)\n")
+        print(
+            "| QP solver | SQP iterations at most | goals | steps | failed steps | "
+            "IPOPT fallbacks | CPU p50 / p90 / p99 / max (ms) | SQP iterations p50 / p99 |"
+        )
+        print("|---|---|---|---|---|---|---|---|")
+        for q in qp_rows:
+            c, it = q["cpu_ms"], q["iterations"]
+            print(
+                f"| {q['qp_solver']} | {q['sqp_max_iter']} | {q['goals']}/{q['worlds']} | "
+                f"{q['steps']} | {q['failed_steps']} | {q['fallback_steps']} | "
+                f"{c[50]:.1f} / {c[90]:.1f} / {c[99]:.1f} / {c[100]:.1f} | "
+                f"{it[50]:.0f} / {it[99]:.0f} |"
+            )
+        out = OUT.with_name("trajectory_qp.json")
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(json.dumps({"machine": platform.platform(), "variants": qp_rows}, indent=1))
+        print(f"\nload average at the end: {os.getloadavg()[0]:.2f}\nwrote {out}")
+        return
     print("closed loops ...", flush=True)
     loops = rhc_loops(worlds)
     print("\n### Receding-horizon solve time per step (offline closed loop)\n")

@@ -304,22 +304,15 @@ class RhcPlannerNode(Node):
                 type=ParameterType.PARAMETER_BOOL,
             ),
         )
-        self.declare_parameter(
-            "solver",
-            OCPConfig().solver,
-            ParameterDescriptor(
-                description=f"NLP solver of the warm steps: {', '.join(SOLVERS)}",
-                type=ParameterType.PARAMETER_STRING,
-            ),
-        )
-        self.declare_parameter(
-            "qp_solver",
-            OCPConfig().qp_solver,
-            ParameterDescriptor(
-                description=f"QP solver of the SQP: {', '.join(QP_SOLVERS)}",
-                type=ParameterType.PARAMETER_STRING,
-            ),
-        )
+        for name, default, text in (
+            ("solver", OCPConfig().solver, f"NLP solver of the warm steps: {', '.join(SOLVERS)}"),
+            ("qp_solver", OCPConfig().qp_solver, f"QP solver of the SQP: {', '.join(QP_SOLVERS)}"),
+        ):
+            self.declare_parameter(
+                name,
+                default,
+                ParameterDescriptor(description=text, type=ParameterType.PARAMETER_STRING),
+            )
         self.declare_parameter(
             "sqp_max_iter",
             OCPConfig().sqp_max_iter,

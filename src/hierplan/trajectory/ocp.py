@@ -373,14 +373,14 @@ def _build(nlp: dict[str, Any], solver: str, max_iter: int, warm: bool, qpsol: s
     needs 7-15 iterations and several milliseconds of fixed overhead per call (measured in
     bench_trajectory).
 
-    The QP solver decides the slow steps. Offline closed loop over the paper world and five
-    random 6-obstacle worlds, CPU per step (same goals reached, no failed step, no IPOPT
-    fallback in any): qpOASES with 20 SQP iterations p50 3.2 / p99 18.1 / max 42.8 ms (a
-    hard step can take 6 ms per iteration: qpOASES' warm-started working set has to change a
-    lot); DAQP with 20: 2.6 / 13.2 / 31.7 ms; DAQP with 6: 2.8 / 5.0 / 5.5 ms. qpOASES with
-    10 iterations was no better than with 20 (its time is in the few iterations of the hard
-    steps), OSQP and qrqp did not converge reliably, proxqp and HiGHS were 10x slower, and
-    HPIPM's interface does not take this constraint structure.
+    The QP solver decides the slow steps (``python -m bench.bench_trajectory --qp-compare``:
+    the offline closed loop over the paper world and five random 6-obstacle worlds, CPU per
+    step; every goal reached, no failed step and no IPOPT fallback in any variant): qpOASES with
+    20 SQP iterations p50 3.4 / p99 18.9 / max 44.5 ms (a hard step can take 6 ms per
+    iteration: qpOASES' warm-started working set has to change a lot), with 10 no better; DAQP
+    with 20: 2.6 / 12.5 / 14.9 ms; DAQP with 6: 2.8 / 5.0 ms. OSQP and qrqp did not converge
+    reliably, proxqp and HiGHS were about 10x slower, and HPIPM's interface does not take this
+    constraint structure.
     """
     if solver == "ipopt":
         # A loose tolerance and the adaptive barrier update: about 40 % less CPU per step on
