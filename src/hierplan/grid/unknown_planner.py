@@ -42,9 +42,8 @@ from typing import Any
 
 import numpy as np
 import shapely
-import shapely.ops
 
-from hierplan.geometry import ConvexPolygon, PolygonError, clip_halfplane
+from hierplan.geometry import ConvexPolygon
 from hierplan.grid.errors import GridQueryError
 from hierplan.grid.explore import Explorer, LearnedMap
 from hierplan.grid.occupancy import GridFrame, rasterize_window
@@ -63,6 +62,10 @@ from hierplan.planning import (
     register_planner,
 )
 from hierplan.planning.cspace import CSpace
+from hierplan.planning.wayback import polygonal as _polygonal
+from hierplan.planning.wayback import region_around as _region_around
+from hierplan.planning.wayback import strictly_convex as _strictly_convex
+from hierplan.planning.wayback import turn_seed as _turn_seed
 
 __all__ = ["UnknownPlanner", "UnknownPlannerConfigError"]
 
@@ -96,16 +99,10 @@ _START_NEED = 0.03
 _START_ROOM = 0.015
 #: Room (m) kept around the turn when there is space for it, then less, then none.
 _TURN_PADS = (0.008, 0.004, 0.0)
-#: How far (rad) past the wanted heading the turn reaches.
-_TURN_OVERSHOOT = math.radians(10.0)
 #: Least overlap (m^2) of the way back's last set with the plan's first.
 _MIN_OVERLAP = 1e-6
 #: How many cells the search tries to start from on the way back.
 _WAYS_BACK = 3
-#: A set's vertex within this distance (m) of the chord between its neighbours counts as flat
-#: (or turning the wrong way by round-off) and is dropped: well above float32 rounding of
-#: coordinates of a few metres (1.2e-7 m).
-_FLAT = 1e-6
 
 
 def _stages() -> dict[str, float]:
@@ -789,109 +786,6 @@ def _heading_error(start: tuple[float, float, float], line: list[tuple[float, fl
     if dx == 0.0 and dy == 0.0:
         return 0.0
     return math.remainder(math.atan2(dy, dx) - float(start[2]), 2.0 * math.pi)
-
-
-def _turn_seed(
-    start: tuple[float, float],
-    heading: float,
-    back: tuple[float, float],
-    ahead: tuple[float, float],
-    separation: float,
-    part: float,
-) -> shapely.Geometry:
-    """The convex hull of the start, the point ``back`` in the C-space, and ``part`` of the
-    pivot on the inner wheel that turns the robot from ``heading`` (rad) to face ``ahead``
-    (``part`` = -1: the whole turn the long way round, on the other wheel)."""
-    pts = [start, back]
-    d = (ahead[0] - start[0], ahead[1] - start[1])
-    err = math.remainder(math.atan2(d[1], d[0]) - heading, 2.0 * math.pi) if any(d) else 0.0
-    if part < 0.0:
-        turn = err - math.copysign(2.0 * math.pi, err) if abs(err) > math.radians(2.0) else 0.0
-    else:
-        turn = part * err
-    if abs(turn) > math.radians(2.0):
-        # The rhc_planner's pivot turns 10 degrees past the heading it wants (pose latency).
-        turn += math.copysign(_TURN_OVERSHOOT, turn)
-    if abs(turn) > math.radians(2.0):
-        half = 0.5 * separation
-        side = -1.0 if turn < 0.0 else 1.0  # the pivot wheel: right (clockwise) or left
-        px = start[0] - side * half * math.sin(heading)
-        py = start[1] + side * half * math.cos(heading)
-        a0 = heading - side * 0.5 * math.pi  # the centre's angle about the pivot wheel
-        for t in np.linspace(0.0, turn, 13 if abs(turn) <= math.pi else 25)[1:]:
-            pts.append((px + half * math.cos(a0 + t), py + half * math.sin(a0 + t)))
-    return shapely.convex_hull(shapely.MultiPoint(pts))
-
-
-def _region_around(
-    seed: shapely.Geometry, square: tuple[float, float, float, float], grown: Any
-) -> np.ndarray | None:
-    """``square`` (x0, y0, x1, y1) cut, nearest obstacle first, by the line through each
-    convex grown obstacle's point nearest to ``seed`` perpendicular to that direction, for
-    every obstacle still reaching into the region (ccw vertices); None when ``seed`` meets an
-    obstacle or does not fit in the square."""
-    x0, y0, x1, y1 = square
-    if not (x0 < x1 and y0 < y1):
-        return None
-    region = np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]], dtype=np.float64)
-    polys = [shapely.Polygon(g) for g in grown if len(g) >= 3]
-    for ob in sorted(polys, key=lambda o: float(shapely.distance(seed, o))):
-        current = shapely.Polygon(region)
-        if shapely.intersection(current, ob).area <= 1e-12:
-            continue
-        dist = float(shapely.distance(seed, ob))
-        if dist <= 1e-9:
-            return None
-        ps, po = shapely.ops.nearest_points(seed, ob)
-        n = np.array([po.x - ps.x, po.y - ps.y]) / dist
-        region = clip_halfplane(region, n, float(n @ np.array([po.x, po.y])))
-        if region.shape[0] < 3:
-            return None
-    if not shapely.Polygon(region).buffer(1e-9).covers(seed):
-        return None
-    return region
-
-
-def _strictly_convex(p: ConvexPolygon) -> ConvexPolygon:
-    """``p`` without its (nearly) flat vertices, so that it stays a valid convex polygon when
-    its vertices go out as float32 (``hierplan_msgs/ConvexPolygon`` carries Point32) and the
-    rhc_planner validates it with :meth:`ConvexPolygon.from_vertices`.
-
-    Algorithm A's hulls keep vertices between two nearly collinear edges (many next to the
-    recovery patch, whose boundary runs a few millimetres from the C-space's); rounded to
-    float32 such a vertex can turn the wrong way (seen in a closed-loop run: the plan was
-    refused as "not convex"). A vertex within `_FLAT` m of the chord between its neighbours
-    is dropped, which moves the set's boundary by at most that much.
-
-    Raises:
-        PlanningError: the set is not a valid convex polygon.
-    """
-    v = np.asarray(p.vertices, dtype=np.float64)
-    while v.shape[0] > 3:
-        prev, nxt = np.roll(v, 1, axis=0), np.roll(v, -1, axis=0)
-        chord = nxt - prev
-        length = np.hypot(chord[:, 0], chord[:, 1])
-        # Distance of each vertex from the chord of its neighbours (> 0: convex, ccw).
-        cross = chord[:, 0] * (v[:, 1] - prev[:, 1]) - chord[:, 1] * (v[:, 0] - prev[:, 0])
-        height = -cross / np.where(length > 0.0, length, 1.0)
-        i = int(np.argmin(height))
-        if height[i] > _FLAT:
-            break
-        v = np.delete(v, i, axis=0)
-    try:
-        return ConvexPolygon.from_vertices(v)
-    except PolygonError as exc:
-        raise PlanningError(f"a feasible set is not convex: {exc}") from exc
-
-
-def _polygonal(g: shapely.Geometry) -> shapely.Geometry:
-    """``g`` without its lower-dimensional parts (lines, points of a GeometryCollection)."""
-    if isinstance(g, shapely.Polygon | shapely.MultiPolygon):
-        return g
-    parts = [p for p in shapely.get_parts(g) if isinstance(p, shapely.Polygon) and p.area > 0]
-    if not parts:
-        return shapely.Polygon()
-    return parts[0] if len(parts) == 1 else shapely.MultiPolygon(parts)
 
 
 def _clipped(cs: Any, box: shapely.Geometry) -> shapely.Geometry:

@@ -4,6 +4,19 @@
 (Sec. III.A.1, III.B.1) and returns a :class:`GlobalPlan`, whose ``status`` says whether it
 succeeded; it does not raise for problems of the world's content (start or goal in collision,
 no path), only for programming errors such as an unknown method name.
+
+A way back into the configuration space (``recovery_margin``): the radius the planner is given
+is the robot's plus a safety margin, and tracking error can carry the robot's centre a few
+millimetres into that margin. With ``recovery_margin`` > 0 such a start -- closer than the
+radius to an obstacle or the field's edge, but clear of them by the *bare* radius (the radius
+less the margin), or clear by the radius but inside the grown obstacles' polygonal
+approximation -- is not refused: the plan runs from a point ``q`` a little inside the
+configuration space that a straight segment from the start reaches in the free space of a disc
+``min(radius, clearance) - 6 mm`` (never below the bare radius), and a convex start set free for
+that disc, holding the start, ``q`` and the turn the robot needs to face the path, comes first
+(:mod:`hierplan.planning.wayback`). The waypoints run start, ``q``, ... goal; the message of the
+ok plan says how deep inside the margin the start was. A start inside the bare radius stays
+``invalid_world`` ("no way back").
 """
 
 from __future__ import annotations
@@ -34,6 +47,7 @@ from hierplan.planning.triangulation import (
     triangulate,
     triangulate_holes,
 )
+from hierplan.planning.wayback import WayBack, find_way_back, start_sets
 from hierplan.world import World
 
 __all__ = [
@@ -64,11 +78,13 @@ class GlobalPlan:
 
     Attributes:
         status: ``"ok"``, ``"unreachable"`` or ``"invalid_world"``.
-        message: empty when ok, else what went wrong (naming the obstacle and the depth).
+        message: what went wrong (naming the obstacle and the depth); when ok, empty or a note
+            (a way back into the configuration space: how deep inside the margin the start is).
         method: ``"funnel"`` or ``"centroid"``.
         waypoints: (n, 2) from start to goal (empty unless ok).
         feasible_sets: convex sets from the start's to the goal's; consecutive ones overlap with
-            positive area.
+            positive area. On a way back the first set(s) are free for a disc smaller than the
+            radius (``way_back.near.radius``), the others for the radius.
         path_length: length of the waypoint polyline (0 unless ok).
         timing_ms: wall-clock time per stage: cspace, triangulation, search, feasible_sets,
             total.
@@ -78,6 +94,8 @@ class GlobalPlan:
         cspace: the configuration space (grown obstacles, free region), when built.
         triangulation: the free-space triangulation, when built.
         expanded: search states expanded.
+        way_back: how the plan leads a start outside the configuration space back into it
+            (None for a start inside it).
     """
 
     status: str
@@ -92,6 +110,7 @@ class GlobalPlan:
     cspace: CSpace | None = None
     triangulation: Triangulation | None = None
     expanded: int = 0
+    way_back: WayBack | None = None
 
     @property
     def ok(self) -> bool:
@@ -213,6 +232,23 @@ def _triangulate_cspace(cs: CSpace) -> Triangulation:
         return triangulate(cs.free, validate=False)
 
 
+def check_recovery_margin(recovery_margin: object) -> float:
+    """``recovery_margin`` as a float.
+
+    Raises:
+        PlanningError: it is not a finite number >= 0 (m).
+    """
+    if isinstance(recovery_margin, bool) or not (
+        isinstance(recovery_margin, int | float)
+        and math.isfinite(recovery_margin)
+        and recovery_margin >= 0
+    ):
+        raise PlanningError(
+            f"recovery_margin must be a finite number of metres >= 0, got {recovery_margin!r}"
+        )
+    return float(recovery_margin)
+
+
 def plan_known(
     world: World,
     method: str = "funnel",
@@ -221,6 +257,7 @@ def plan_known(
     certify: bool | None = None,
     cache: bool = True,
     sets: str = "inflate",
+    recovery_margin: float = 0.0,
 ) -> GlobalPlan:
     """Plan from ``world.start`` to ``world.goal`` among ``world.obstacles``.
 
@@ -237,15 +274,20 @@ def plan_known(
             (:func:`feasible_sets_inflated`), falling back to Algorithm A's triangle sets when
             that construction is refused; ``"triangles"``: Algorithm A's sets
             (:func:`feasible_sets_for_channel`, grown when ``grow_sets``).
+        recovery_margin: how much of the robot radius is safety margin, m (>= 0; 0: none). A
+            start closer than the radius to an obstacle or the field's edge but clear of them by
+            the radius less this margin is led back into the configuration space (see the
+            module docstring) instead of being refused.
 
     Returns:
         A :class:`GlobalPlan`; ``status`` is ``"invalid_world"`` when the start or goal is in
-        collision (the message names which, with which obstacle and by how much) or the C-space
-        cannot be built, ``"unreachable"`` when no path exists.
+        collision (the message names which, with which obstacle and by how much; with
+        ``recovery_margin``: a start in collision with the bare radius, or one with no way
+        back) or the C-space cannot be built, ``"unreachable"`` when no path exists.
 
     Raises:
-        PlanningError: ``method`` is not one of :data:`METHODS`, or ``sets`` is not one of
-            :data:`SET_METHODS`.
+        PlanningError: ``method`` is not one of :data:`METHODS`, ``sets`` is not one of
+            :data:`SET_METHODS`, or ``recovery_margin`` is not a finite number >= 0.
     """
     if method not in METHODS:
         raise PlanningError(f"unknown planning method {method!r} (have: {', '.join(METHODS)})")
@@ -253,6 +295,7 @@ def plan_known(
         raise PlanningError(
             f"unknown feasible-set method {sets!r} (have: {', '.join(SET_METHODS)})"
         )
+    margin = check_recovery_margin(recovery_margin)
     timing = dict.fromkeys(_STAGES, 0.0)
     cpu = dict.fromkeys(_STAGES, 0.0)
     t0 = time.perf_counter()
@@ -277,10 +320,26 @@ def plan_known(
     if len(world.obstacle_ids) != len(world.obstacles):
         # A World built in code may leave the ids out: number the obstacles 0..n-1.
         world = dataclasses.replace(world, obstacle_ids=tuple(range(len(world.obstacles))))
+    radius = float(world.robot.radius)
+    bare = radius - margin
+    # Led back into the configuration space: a start inside the safety margin (or inside the
+    # grown obstacles' polygonal approximation only), with recovery_margin > 0.
+    recover = False
     if _maybe_in_collision(world):
         problems = world.collisions()  # the exact test, with messages
         if problems:
-            return done(STATUS_INVALID_WORLD, "; ".join(problems))
+            if margin <= 0.0 or bare <= 0.0 or any(not p.startswith("start") for p in problems):
+                return done(STATUS_INVALID_WORLD, "; ".join(problems))
+            hard = dataclasses.replace(
+                world, robot=dataclasses.replace(world.robot, radius=bare)
+            ).collisions()
+            if hard:
+                return done(
+                    STATUS_INVALID_WORLD,
+                    "; ".join(hard) + f" (the planned radius {radius:.3f} m less the "
+                    f"{margin:.3f} m recovery margin): no way back into the configuration space",
+                )
+            recover = True
     key = _map_key(world, tolerance) if cache else None
     cached = _cache_get(key)
     try:
@@ -295,7 +354,12 @@ def plan_known(
     ids = world.obstacle_ids
     # The exact disc test above passed, but the polygonal approximation is a little larger.
     for label, p in (("start", start), ("goal", goal)):
+        if label == "start" and recover:
+            continue
         if not bool(shapely.intersects_xy(cs.free, *p)):
+            if label == "start" and margin > 0.0 and bare > 0.0:
+                recover = True
+                continue
             return done(STATUS_INVALID_WORLD, _describe_blockers(cs, label, p, ids), cspace=cs)
     try:
         if cached is not None:
@@ -311,7 +375,30 @@ def plan_known(
         return done(STATUS_INVALID_WORLD, f"triangulation failed: {exc}", cspace=cs)
     _cache_put(key, cs, tri)
     stage("triangulation")
-    ts, tg = tri.locate(start), tri.locate(goal)
+    ts = -1 if recover else tri.locate(start)
+    if ts < 0 and margin > 0.0 and bare > 0.0:
+        recover = True
+    way: WayBack | None = None
+    origin = start  # where the search starts: the start, or the way back's end
+    if recover:
+        try:
+            way = find_way_back(
+                world.field_size,
+                world.obstacles,
+                start,
+                radius,
+                margin,
+                cs.free,
+                tolerance,
+                accept=lambda q: tri.locate(q) >= 0,
+                heading=float(world.start[2]),
+                separation=float(world.robot.wheel_separation),
+            )
+        except PlanningError as exc:
+            return done(STATUS_INVALID_WORLD, str(exc), cspace=cs, triangulation=tri)
+        origin = way.point
+        ts = tri.locate(origin)
+    tg = tri.locate(goal)
     if ts < 0 or tg < 0:
         label, p = ("start", start) if ts < 0 else ("goal", goal)
         return done(
@@ -321,9 +408,9 @@ def plan_known(
             triangulation=tri,
         )
     res: SearchResult | None = (
-        search_funnel(tri, start, goal, ts, tg, certify=certify)
+        search_funnel(tri, origin, goal, ts, tg, certify=certify)
         if method == "funnel"
-        else search_centroid(tri, start, goal, ts, tg)
+        else search_centroid(tri, origin, goal, ts, tg)
     )
     stage("search")
     if res is None:
@@ -351,15 +438,35 @@ def plan_known(
             found = feasible_sets_for_channel(tri, res.channel, grow=grow_sets)
         except PlanningError as exc:
             return done(STATUS_INVALID_WORLD, f"feasible sets failed: {exc}", cspace=cs)
+    waypoints = res.waypoints
+    length = res.length
+    note = ""
+    if way is not None:
+        try:
+            back = start_sets(
+                way,
+                float(world.start[2]),
+                [(float(x), float(y)) for x, y in res.waypoints],
+                float(world.robot.wheel_separation),
+                found[0],
+            )
+        except PlanningError as exc:
+            return done(STATUS_INVALID_WORLD, str(exc), cspace=cs, triangulation=tri)
+        found = [*back, *found]
+        way = dataclasses.replace(way, sets=len(back))
+        waypoints = np.vstack([np.asarray([start], dtype=np.float64), res.waypoints])
+        length += math.hypot(origin[0] - start[0], origin[1] - start[1])
+        note = way.describe(margin)
     stage("feasible_sets")
     return done(
         STATUS_OK,
-        "",
-        waypoints=res.waypoints,
+        note,
+        waypoints=waypoints,
         feasible_sets=found,
-        path_length=res.length,
+        path_length=length,
         channel=res.channel,
         cspace=cs,
         triangulation=tri,
         expanded=res.expanded,
+        way_back=way,
     )

@@ -23,6 +23,7 @@ from hierplan.planning.known import (
     SET_METHODS,
     STATUS_INVALID_WORLD,
     GlobalPlan,
+    check_recovery_margin,
     plan_known,
 )
 from hierplan.world import Robot, World
@@ -109,11 +110,14 @@ class KnownPlanner:
     Config: ``method`` (``"funnel"`` or ``"centroid"``), ``tolerance`` (m, the most the grown
     obstacles' polygonal approximation may exceed the exact ones), ``grow_sets`` (bool),
     ``sets`` (``"inflate"``: one large convex set per path segment, the default;
-    ``"triangles"``: Algorithm A's unions of channel triangles; see :func:`plan_known`).
+    ``"triangles"``: Algorithm A's unions of channel triangles; see :func:`plan_known`),
+    ``recovery_margin`` (m, >= 0: how much of the request's robot radius is safety margin; a
+    start inside it, clear of the radius less it, is led back into the configuration space
+    instead of being refused; see :func:`plan_known`).
 
     Raises:
-        PlanningError: at construction, for an unknown method or set construction, or a
-            non-positive tolerance.
+        PlanningError: at construction, for an unknown method or set construction, a
+            non-positive tolerance, or a recovery margin that is not a finite number >= 0.
     """
 
     def __init__(
@@ -122,6 +126,7 @@ class KnownPlanner:
         tolerance: float = DEFAULT_TOLERANCE,
         grow_sets: bool = True,
         sets: str = "inflate",
+        recovery_margin: float = 0.0,
     ) -> None:
         if method not in METHODS:
             raise PlanningError(f"unknown planning method {method!r} (have: {', '.join(METHODS)})")
@@ -135,6 +140,10 @@ class KnownPlanner:
         self.tolerance = float(tolerance)
         self.grow_sets = bool(grow_sets)
         self.sets = sets
+        self.recovery_margin = check_recovery_margin(recovery_margin)
+        #: The last ok plan's note (a way back into the configuration space), "" otherwise
+        #: (for the node's status line).
+        self.last_note = ""
 
     @property
     def name(self) -> str:
@@ -143,12 +152,21 @@ class KnownPlanner:
 
     def plan(self, request: PlanRequest) -> GlobalPlan:
         """Plan on the request's map; bad requests give status ``invalid_world``."""
+        self.last_note = ""
         problems = request.problems()
         if problems:
             return GlobalPlan(STATUS_INVALID_WORLD, "; ".join(problems), self.method)
-        return plan_known(
-            request.to_world(), self.method, self.tolerance, self.grow_sets, sets=self.sets
+        plan = plan_known(
+            request.to_world(),
+            self.method,
+            self.tolerance,
+            self.grow_sets,
+            sets=self.sets,
+            recovery_margin=self.recovery_margin,
         )
+        if plan.ok:
+            self.last_note = plan.message
+        return plan
 
     def needs_replan(self, request: PlanRequest) -> bool:
         """A known map never needs replanning by itself (only when its inputs change)."""
