@@ -16,9 +16,9 @@ the robot leaves the corridor (the union of the sets, with ``corridor_tolerance`
 ``unknown`` mode, when the planner says new map data needs it -- never just because a pose
 arrived -- and when a follower asks on ``replan_request`` (hierplan_msgs/PlannerStatus, COMMAND
 QoS: the rhc_planner, when every solve fails with the robot stopped; at most once per
-``min_replan_interval``). In ``unknown`` mode a robot pose inside the safety margin
+``min_replan_interval``). In either mode a robot pose inside the safety margin
 (``recovery_margin`` of ``robot_radius``; tracking error) gets a plan that leads it back into the
-configuration space. Bad input (a malformed polygon, NaN, a goal in an obstacle, a wrong frame) is reported
+configuration space, its status naming the way back. Bad input (a malformed polygon, NaN, a goal in an obstacle, a wrong frame) is reported
 on ``planner_status`` and the last valid plan stays published. When a valid request has no path,
 an empty FeasibleSetArray with status UNREACHABLE replaces the plan, so nobody follows a corridor
 that may cross the new obstacles.
@@ -163,10 +163,10 @@ class GlobalPlannerNode(Node):
             "recovery_margin",
             0.02,
             rw(
-                "unknown mode: the part of robot_radius that is safety margin, m; a robot pose "
-                "inside it (clear of robot_radius - recovery_margin) gets a plan back into the "
-                "configuration space instead of a refusal (0: refuse); default: the graph's "
-                "0.02 m safety margin",
+                "the part of robot_radius that is safety margin, m (known and unknown mode); a "
+                "robot pose inside it (clear of robot_radius - recovery_margin) gets a plan back "
+                "into the configuration space instead of a refusal (0: refuse); default: the "
+                "graph's 0.02 m safety margin",
                 **frange(0.0, 1.0),
             ),
         )
@@ -278,6 +278,7 @@ class GlobalPlannerNode(Node):
             config: dict[str, Any] = {
                 "method": str(self._param("method")),
                 "tolerance": float(self._param("approximation_tolerance")),
+                "recovery_margin": float(self._param("recovery_margin")),
             }
         else:
             config = {

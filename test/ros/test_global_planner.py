@@ -406,3 +406,92 @@ def test_unknown_mode_leads_a_pose_inside_the_margin_back(graph: Graph, probe: P
         lambda: any("inside obstacle" in s.message for s in status[-3:]),
         "the pose refused without the recovery margin",
     )
+
+
+def test_known_mode_leads_a_pose_inside_the_margin_back_on_a_replan_request(
+    graph: Graph, probe: Probe
+) -> None:
+    """Known mode: a robot pose 10 mm inside the safety margin (robot_radius 0.11 m, the graph's
+    planned disc, with the default 0.02 m recovery_margin) gets an OK plan whose first set holds
+    it when the stuck follower asks for a replan; with recovery_margin 0 it is refused and the
+    plan stays."""
+    from rclpy.parameter import Parameter
+    from rclpy.parameter_client import AsyncParameterClient
+
+    from hierplan.ros.qos import COMMAND, POSE
+    from hierplan.world import load_world
+
+    world = load_world("paper_known")
+    x, y = 1.5, 0.225  # below obstacle 1: 0.0995 m from it
+    assert min(-o.margin((x, y)) for o in world.obstacles) == pytest.approx(0.0995, abs=5e-4)
+    fsa, _, _, status_t, pose_t, _ = _msgs()
+    sets, _, _, status = _subscribe(probe)
+    pose_pub = probe.node.create_publisher(pose_t, "/robot_pose", POSE)
+    req_pub = probe.node.create_publisher(status_t, "/replan_request", COMMAND)
+    node = graph.start_node(
+        "global_planner",
+        "hierplan_global",
+        "global_planner",
+        params={"world_file": "paper_known", "min_replan_interval": 0.0},
+    )
+    _wait(probe, node, lambda: bool(sets), "the first plan")
+    client = AsyncParameterClient(probe.node, "/global_planner")
+    probe.spin_until(lambda: client.services_are_ready(), 20.0, "the parameter services")
+
+    def set_param(name: str, value: float) -> None:
+        future = client.set_parameters([Parameter(name, value=value)])
+        probe.spin_until(future.done, 20.0, "set_parameters")
+        assert all(r.successful for r in future.result().results)
+
+    before = sets[-1].plan_id
+    set_param("robot_radius", 0.11)  # at run time it overrides the world file's radius
+    _wait(probe, node, lambda: sets[-1].plan_id > before, "a replan for the planned disc")
+
+    def ask_until(cond: Any, what: str) -> None:
+        end = time.monotonic() + 20.0
+        while not cond() and time.monotonic() < end and node.running:
+            _pose(probe, pose_pub, x, y)
+            _spin_for(probe, 0.1)
+            req = status_t()
+            req.node = "/rhc_planner"
+            req.code = status_t.SOLVER_FAILED
+            req.message = "stuck: test"
+            req_pub.publish(req)
+            _spin_for(probe, 0.3)
+        assert node.running, node.log()
+        assert cond(), what
+
+    def held() -> bool:
+        msg = sets[-1]
+        return msg.status == fsa.STATUS_OK and bool(
+            np.allclose(_xy(msg.waypoints)[0], (x, y), atol=1e-6)
+        )
+
+    ask_until(held, "a plan from the pose inside the margin")
+    msg = sets[-1]
+    _check_plan(msg, (x, y), GOAL)
+    assert shapely.Polygon(_xy(msg.sets[0].vertices)).buffer(1e-6).covers(shapely.Point(x, y))
+    for s in msg.sets:
+        p = shapely.Polygon(_xy(s.vertices))
+        for ob in world.obstacles:
+            assert p.distance(shapely.Polygon(ob.vertices)) >= 0.09 - 1e-3  # the bare radius
+    _wait(
+        probe,
+        node,
+        lambda: any(
+            s.code == status_t.OK and "way back into the C-space" in s.message for s in status
+        ),
+        "the way back named in the status",
+    )
+    # Without the recovery the pose is refused, and the last plan stays.
+    set_param("recovery_margin", 0.0)
+
+    def refused() -> bool:
+        return any("inside obstacle 1" in s.message for s in status[-3:])
+
+    ask_until(refused, "the pose refused without the recovery margin")
+    _spin_for(probe, 0.5)  # requests already on their way
+    valid = sets[-1].plan_id
+    n = len(status)
+    ask_until(lambda: len(status) > n and refused(), "refused again")
+    assert sets[-1].plan_id == valid

@@ -148,7 +148,7 @@ def scenario_graph(cfg: GraphConfig, root: Path | None = None) -> list[NodeSpec]
             "mode": "unknown" if cfg.unknown else "known",
             "field_size": [float(world.width), float(world.height)],
             "robot_radius": float(r.radius + margin),
-            # A start that tracking error carried into the margin is led back (unknown mode).
+            # A start that tracking error carried into the margin is led back (both modes).
             "recovery_margin": float(margin),
         },
         "rhc_planner": {
