@@ -10,11 +10,12 @@ is the robot's plus a safety margin, and tracking error can carry the robot's ce
 millimetres into that margin. With ``recovery_margin`` > 0 such a start -- closer than the
 radius to an obstacle or the field's edge, but clear of them by the *bare* radius (the radius
 less the margin), or clear by the radius but inside the grown obstacles' polygonal
-approximation -- is not refused: the plan runs from a point ``q`` a little inside the
-configuration space that a straight segment from the start reaches in the free space of a disc
-``min(radius, clearance) - 6 mm`` (never below the bare radius), and a convex start set free for
-that disc, holding the start, ``q`` and the turn the robot needs to face the path, comes first
-(:mod:`hierplan.planning.wayback`). The waypoints run start, ``q``, ... goal; the message of the
+approximation -- is not refused: the plan runs from a point ``q`` 1 cm inside the
+configuration space (less in a narrow passage; the nearest one ahead of the robot that a gentle
+forward turn reaches, else the nearest) that a straight segment from the start reaches in the
+free space of a disc ``min(radius, clearance) - 6 mm`` (never below the bare radius), and a
+convex start set free for that disc, holding the start, ``q``, the forward arc to it and the
+turn the robot needs to face the path, comes first (:mod:`hierplan.planning.wayback`). The waypoints run start, ``q``, ... goal; the message of the
 ok plan says how deep inside the margin the start was. A start inside the bare radius stays
 ``invalid_world`` ("no way back").
 """
