@@ -519,7 +519,9 @@ class FeasibleSetOCP:
         trajectory on a dense grid. Solver failure is reported in the result, never raised.
 
         ``backend="ipopt"`` forces IPOPT (cold options) for this solve whatever
-        ``config.solver`` says; ``None`` follows the configuration.
+        ``config.solver`` says; ``"sqpmethod"`` runs the configured SQP without its IPOPT
+        fallback (a caller with other variants to try first); ``None`` follows the
+        configuration.
 
         Raises:
             PlanInputError: NaN in the state, target or guess; wrong number of sets; an unknown
@@ -616,7 +618,7 @@ class FeasibleSetOCP:
             res = self._run(st, solver, fargs, fast, piece_sets, state, start_time)
         else:
             res = self._run(st, solver, args, fast, piece_sets, state, start_time)
-        if fast and not res.ok:
+        if fast and not res.ok and backend != "sqpmethod":
             # IPOPT as the fallback of the fast solver: its restoration phase copes with what
             # the SQP cannot (an inconsistent linearisation, a poor start).
             args.pop("lam_x0", None)

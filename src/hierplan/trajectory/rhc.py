@@ -441,14 +441,46 @@ class RecedingHorizonPlanner:
         wp = self.waypoints[self.waypoint_index]
         res: OCPResult | None = None
         total_ms = total_cpu = 0.0
-        for state, g, warm, assign in self._with_cold_plans(plans, basis, supports, route, p, th):
+        # With the SQP, every variant is tried with the SQP alone first and IPOPT only when all
+        # of them failed: a failed IPOPT solve runs to its iteration limit (100-300 ms), while
+        # the next variant's SQP usually succeeds in a few milliseconds (in the unknown
+        # scenario, after a new plan, the warm variants often fail and a cold one succeeds).
+        sqp_first = self.config.ocp.solver == "sqpmethod" and isinstance(self.ocp, FeasibleSetOCP)
+        failed: list[tuple[InitialState, FloatArray, bool, list[int]]] = []
+        candidates = self._with_cold_plans(plans, basis, supports, route, p, th)
+        assign: list[int] = []
+        for state, g, warm, assign in candidates:
             target = self._target(wp, assign[-1])
             piece_sets = [self.sets[k] for k in assign]
-            res = self.ocp.solve(state, target, piece_sets, g, start_time=t, warm=warm, phase=phase)
+            res = self.ocp.solve(
+                state,
+                target,
+                piece_sets,
+                g,
+                start_time=t,
+                warm=warm,
+                phase=phase,
+                backend="sqpmethod" if sqp_first else None,
+            )
             total_ms += res.solve_ms
             total_cpu += res.cpu_ms
             if res.ok:
                 break
+            failed.append((state, g, warm, assign))
+        else:
+            for state, g, _warm, assign in failed if sqp_first else []:
+                target = self._target(wp, assign[-1])
+                piece_sets = [self.sets[k] for k in assign]
+                res = self.ocp.solve(
+                    state, target, piece_sets, g, start_time=t, phase=phase, backend="ipopt"
+                )
+                total_ms += res.solve_ms
+                total_cpu += res.cpu_ms
+                if res.ok:
+                    res = replace(
+                        res, status=f"{res.status} (IPOPT, after the SQP failed on every variant)"
+                    )
+                    break
         assert res is not None
         res = replace(res, solve_ms=total_ms, cpu_ms=total_cpu)
         if res.ok and res.trajectory is not None:

@@ -145,3 +145,27 @@ def test_steps_stopped_by_the_sqp_iteration_limit_are_followed_only_when_certifi
         assert certify(rep.trajectory, sets, world.robot).ok
     xy = np.array([(s.x, s.y) for s in res.samples])
     assert min_clearance(world, xy) >= world.robot.radius
+
+
+def test_ipopt_runs_only_after_the_sqp_failed_on_every_variant() -> None:
+    # One SQP iteration cannot plan the turn from rest facing away from the path: every
+    # variant fails with the SQP alone, then IPOPT plans it (and says so in the status).
+    from hierplan.trajectory import OCPConfig
+
+    calls: list[str | None] = []
+    rhc = RecedingHorizonPlanner(ROBOT, RHCConfig(ocp=OCPConfig(sqp_max_iter=1)))
+    solve = rhc.ocp.solve
+
+    def spy(*args: object, **kwargs: object) -> object:
+        calls.append(kwargs.get("backend"))  # type: ignore[arg-type]
+        return solve(*args, **kwargs)  # type: ignore[arg-type]
+
+    rhc.ocp.solve = spy  # type: ignore[method-assign]
+    rhc.set_plan(L_SETS, L_WAYPOINTS)
+    rep = rhc.step(0.0, (0.3, 0.3, math.pi))
+    assert rep.state is PlannerState.OK, rep.message
+    assert "IPOPT, after the SQP failed on every variant" in rep.solver_status
+    first_ipopt = calls.index("ipopt")
+    assert first_ipopt >= 1
+    assert set(calls[:first_ipopt]) == {"sqpmethod"}
+    assert set(calls[first_ipopt:]) == {"ipopt"}
