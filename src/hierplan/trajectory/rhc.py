@@ -448,7 +448,6 @@ class RecedingHorizonPlanner:
         sqp_first = self.config.ocp.solver == "sqpmethod" and isinstance(self.ocp, FeasibleSetOCP)
         failed: list[tuple[InitialState, FloatArray, bool, list[int]]] = []
         candidates = self._with_cold_plans(plans, basis, supports, route, p, th)
-        assign: list[int] = []
         for state, g, warm, assign in candidates:
             target = self._target(wp, assign[-1])
             piece_sets = [self.sets[k] for k in assign]
