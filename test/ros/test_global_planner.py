@@ -46,6 +46,27 @@ def _wait(probe: Probe, node: NodeProcess, cond: Any, what: str, timeout: float 
     assert cond(), what
 
 
+def _replan_rig(graph: Graph, probe: Probe) -> tuple[Any, ...]:
+    """The known-map global_planner on paper_known (pose-triggered replans not rate limited)
+    with the probe's subscriptions and its ``robot_pose`` and ``replan_request`` publishers,
+    once the first plan arrived: (fsa type, status type, sets, status, pose_pub, req_pub,
+    node)."""
+    from hierplan.ros.qos import COMMAND, POSE
+
+    fsa, _, _, status_t, pose_t, _ = _msgs()
+    sets, _, _, status = _subscribe(probe)
+    pose_pub = probe.node.create_publisher(pose_t, "/robot_pose", POSE)
+    req_pub = probe.node.create_publisher(status_t, "/replan_request", COMMAND)
+    node = graph.start_node(
+        "global_planner",
+        "hierplan_global",
+        "global_planner",
+        params={"world_file": "paper_known", "min_replan_interval": 0.0},
+    )
+    _wait(probe, node, lambda: bool(sets), "the first plan")
+    return fsa, status_t, sets, status, pose_pub, req_pub, node
+
+
 def _spin_for(probe: Probe, seconds: float) -> None:
     end = time.monotonic() + seconds
     while time.monotonic() < end:
@@ -298,19 +319,7 @@ def test_a_replan_request_replans_from_the_robot_and_names_the_requester(
 ) -> None:
     """A stuck follower's request on ``replan_request`` replans even with the robot inside
     its corridor (no pose trigger fires), and the plan's status says who asked and why."""
-    from hierplan.ros.qos import COMMAND, POSE
-
-    _, _, _, status_t, pose_t, _ = _msgs()
-    sets, _, _, status = _subscribe(probe)
-    pose_pub = probe.node.create_publisher(pose_t, "/robot_pose", POSE)
-    req_pub = probe.node.create_publisher(status_t, "/replan_request", COMMAND)
-    node = graph.start_node(
-        "global_planner",
-        "hierplan_global",
-        "global_planner",
-        params={"world_file": "paper_known", "min_replan_interval": 0.0},
-    )
-    _wait(probe, node, lambda: bool(sets), "the first plan")
+    _, status_t, sets, status, pose_pub, req_pub, node = _replan_rig(graph, probe)
     first = sets[-1]
     wp = _xy(first.waypoints)
     inside = 0.5 * (wp[0] + wp[1])
@@ -418,23 +427,12 @@ def test_known_mode_leads_a_pose_inside_the_margin_back_on_a_replan_request(
     from rclpy.parameter import Parameter
     from rclpy.parameter_client import AsyncParameterClient
 
-    from hierplan.ros.qos import COMMAND, POSE
     from hierplan.world import load_world
 
     world = load_world("paper_known")
     x, y = 1.5, 0.225  # below obstacle 1: 0.0995 m from it
     assert min(-o.margin((x, y)) for o in world.obstacles) == pytest.approx(0.0995, abs=5e-4)
-    fsa, _, _, status_t, pose_t, _ = _msgs()
-    sets, _, _, status = _subscribe(probe)
-    pose_pub = probe.node.create_publisher(pose_t, "/robot_pose", POSE)
-    req_pub = probe.node.create_publisher(status_t, "/replan_request", COMMAND)
-    node = graph.start_node(
-        "global_planner",
-        "hierplan_global",
-        "global_planner",
-        params={"world_file": "paper_known", "min_replan_interval": 0.0},
-    )
-    _wait(probe, node, lambda: bool(sets), "the first plan")
+    fsa, status_t, sets, status, pose_pub, req_pub, node = _replan_rig(graph, probe)
     client = AsyncParameterClient(probe.node, "/global_planner")
     probe.spin_until(lambda: client.services_are_ready(), 20.0, "the parameter services")
 

@@ -62,6 +62,7 @@ from hierplan.planning import (
     register_planner,
 )
 from hierplan.planning.cspace import CSpace
+from hierplan.planning.known import check_recovery_margin
 from hierplan.planning.wayback import polygonal as _polygonal
 from hierplan.planning.wayback import region_around as _region_around
 from hierplan.planning.wayback import strictly_convex as _strictly_convex
@@ -166,21 +167,17 @@ class UnknownPlanner:
             )
         if not (math.isfinite(tolerance) and tolerance > 0):
             raise UnknownPlannerConfigError(f"tolerance must be positive metres, got {tolerance}")
-        if isinstance(recovery_margin, bool) or not (
-            isinstance(recovery_margin, int | float)
-            and math.isfinite(recovery_margin)
-            and recovery_margin >= 0
-        ):
-            raise UnknownPlannerConfigError(
-                f"recovery_margin must be a number of metres >= 0, got {recovery_margin!r}"
-            )
+        try:
+            margin = check_recovery_margin(recovery_margin)
+        except PlanningError as exc:
+            raise UnknownPlannerConfigError(str(exc)) from None
         self.sensor_horizon = int(sensor_horizon)
         self.grid_resolution = float(grid_resolution)
         self.connectivity = int(connectivity)
         self.algorithm = algorithm
         self.grow_sets = bool(grow_sets)
         self.tolerance = float(tolerance)
-        self.recovery_margin = float(recovery_margin)
+        self.recovery_margin = margin
         self.start_set = bool(start_set)
         if sets not in _SET_METHODS:
             raise UnknownPlannerConfigError(
