@@ -63,6 +63,7 @@ from hierplan.planning import (
 )
 from hierplan.planning.cspace import CSpace
 from hierplan.planning.known import check_recovery_margin
+from hierplan.planning.wayback import ROOM
 from hierplan.planning.wayback import polygonal as _polygonal
 from hierplan.planning.wayback import region_around as _region_around
 from hierplan.planning.wayback import strictly_convex as _strictly_convex
@@ -77,9 +78,10 @@ class UnknownPlannerConfigError(GridQueryError, ValueError):
 
 
 #: How much closer (m) than the start already is to an obstacle the way back may go (room to
-#: turn). Not much more: the localiser's obstacles can be a centimetre smaller than the real
-#: ones at corners, and with 1 cm here a closed-loop run came within 8 mm of obstacle 1.
-_RECOVERY_ROOM = 0.006
+#: turn; shared with the known-map planner). Not much more: the localiser's obstacles can be a
+#: centimetre smaller than the real ones at corners, and with 1 cm here a closed-loop run came
+#: within 8 mm of obstacle 1.
+_RECOVERY_ROOM = ROOM
 #: Polygonal approximation tolerance (m) of that smaller disc's C-space: the start lies only
 #: millimetres inside it.
 _RECOVERY_TOLERANCE = 0.001

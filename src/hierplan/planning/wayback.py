@@ -55,7 +55,7 @@ TURN_OVERSHOOT = math.radians(10.0)
 FLAT = 1e-6
 
 #: How much closer (m) than the start already is to an obstacle the way back may go (room to
-#: turn); the unknown-map planner's value.
+#: turn), for both planners (see the unknown-map planner for why not more).
 ROOM = 0.006
 #: Polygonal approximation tolerance (m) of the smaller disc's C-space (at most; less when the
 #: start lies closer than twice this to the smaller disc's grown obstacles).
