@@ -4,7 +4,8 @@ Inputs: ``obstacles`` (hierplan_msgs/ObstacleArray, LATCHED), ``robot_pose`` (Po
 POSE), ``goal_pose`` (PoseStamped, LATCHED), all in frame ``map``. With ``world_file`` (a path
 or a bundled world name) the field, robot radius, obstacles, start and goal come from that
 static map; ``goal_pose`` and ``robot_pose`` still override the goal and start, ``obstacles``
-messages replace the obstacles.
+messages replace the obstacles. Without ``world_file`` nothing is planned before the first
+``obstacles`` message (an empty array counts): status NO_PLAN "waiting for obstacles".
 
 Outputs: ``feasible_sets`` (hierplan_msgs/FeasibleSetArray, LATCHED: reliable, transient-local,
 depth 1), ``global_path`` (nav_msgs/Path, frame map), ``feasible_set_markers``
@@ -190,6 +191,10 @@ class GlobalPlannerNode(Node):
         self._last_replan = -math.inf
         self._pending_params: dict[str, Any] = {}
         self._radius_override: float | None = None
+        # Whether an obstacle map is known: from the world file, or once an ``obstacles``
+        # message arrived. Without one nothing is planned: a plan for an empty field, made
+        # because a pose came before the camera's first obstacles, would run through them.
+        self._have_map = False
 
         world_file = str(self.get_parameter("world_file").value)
         if world_file:
@@ -202,6 +207,7 @@ class GlobalPlannerNode(Node):
                 self._world_robot = world.robot
                 self._obstacles = list(world.obstacles)
                 self._obstacle_ids = list(world.obstacle_ids)
+                self._have_map = True
                 self._start = world.start
                 self._goal = world.goal
                 self.get_logger().info(
@@ -328,9 +334,15 @@ class GlobalPlannerNode(Node):
                 return
             ids.append(int(m.id) if m.id >= 0 else i)
         with self._lock:
-            same = len(polys) == len(self._obstacles) and all(
-                a.vertices.shape == b.vertices.shape and np.allclose(a.vertices, b.vertices)
-                for a, b in zip(polys, self._obstacles, strict=True)
+            first = not self._have_map
+            self._have_map = True
+            same = (
+                not first
+                and len(polys) == len(self._obstacles)
+                and all(
+                    a.vertices.shape == b.vertices.shape and np.allclose(a.vertices, b.vertices)
+                    for a, b in zip(polys, self._obstacles, strict=True)
+                )
             )
             if same and self._plan is not None:
                 return
@@ -436,6 +448,12 @@ class GlobalPlannerNode(Node):
                 return
             if self._goal is None:
                 self._status.set(PlannerStatus.NO_GOAL, "waiting for goal_pose")
+                return
+            if not self._have_map:
+                self._status.set(
+                    PlannerStatus.NO_PLAN,
+                    "waiting for obstacles (no world_file and no obstacles message yet)",
+                )
                 return
             request = self._request()
             assert request is not None

@@ -214,6 +214,46 @@ def test_without_pose_or_goal_it_reports_and_waits(graph: Graph, probe: Probe) -
     _wait(probe, node, lambda: status and status[-1].code == status_t.NO_POSE, "NO_POSE")
 
 
+def test_without_a_map_nothing_is_planned_until_the_obstacles_arrive(
+    graph: Graph, probe: Probe
+) -> None:
+    """No world file: a pose and a goal before the camera's first obstacles give NO_PLAN, not
+    a plan for an empty field (seen in CI: the robot followed such a plan into an obstacle);
+    the obstacles then give a plan around them."""
+    from hierplan.ros.convert import pose_stamped
+    from hierplan.ros.qos import LATCHED, POSE
+
+    _, _, _, status_t, pose_t, obstacles_t = _msgs()
+    sets, _, _, status = _subscribe(probe)
+    pose_pub = probe.node.create_publisher(pose_t, "/robot_pose", POSE)
+    goal_pub = probe.node.create_publisher(pose_t, "/goal_pose", LATCHED)
+    obs_pub = probe.node.create_publisher(obstacles_t, "/obstacles", LATCHED)
+    node = graph.start_node(
+        "global_planner",
+        "hierplan_global",
+        "global_planner",
+        params={"field_size": [3.0, 2.0], "robot_radius": 0.1, "min_replan_interval": 0.0},
+    )
+    goal_pub.publish(pose_stamped(2.5, 1.0, 0.0, probe.node.get_clock().now().to_msg()))
+
+    def waiting() -> bool:
+        _pose(probe, pose_pub, 0.5, 1.0)
+        return bool(status) and "waiting for obstacles" in status[-1].message
+
+    _wait(probe, node, waiting, "NO_PLAN waiting for obstacles")
+    assert status[-1].code == status_t.NO_PLAN
+    _spin_for(probe, 0.5)
+    assert sets == []
+    wall = obstacles_t()
+    wall.header.frame_id = "map"
+    wall.obstacles = [_polygon([(1.4, 0.5), (1.6, 0.5), (1.6, 1.5), (1.4, 1.5)], 0)]
+    obs_pub.publish(wall)
+    _wait(probe, node, lambda: bool(sets), "a plan once the obstacles arrived")
+    _check_plan(sets[-1], (0.5, 1.0), (2.5, 1.0))
+    path = shapely.LineString(_xy(sets[-1].waypoints))
+    assert path.distance(shapely.box(1.4, 0.5, 1.6, 1.5)) >= 0.1 - 1e-6
+
+
 def test_a_bad_world_file_is_reported_not_fatal(graph: Graph, probe: Probe) -> None:
     _, _, _, status_t, _, _ = _msgs()
     _, _, _, status = _subscribe(probe)
