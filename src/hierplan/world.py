@@ -8,16 +8,24 @@ Format (every length in metres, angles in radians, speeds in m/s)::
             max_wheel_speed: 0.1524, min_wheel_speed: 0.0}   # rim speeds
     start: [0.25, 0.25, 0.0]          # x, y, heading
     goal: [3.4, 2.19]                 # x, y
-    obstacles:                        # convex polygons, vertices in either orientation
+    obstacles:                        # simple polygons, vertices in either orientation
       - [[0.9, 1.16], [0.79, 1.22], [0.72, 1.44], [0.96, 1.58]]
     unknown: {grid_cells: [50, 50], sensor_horizon: 10}   # optional: unknown-map scenario
 
 :func:`load_world` refuses every malformed file with a :class:`WorldError` naming the key and
 the fault.
+
+An obstacle is any simple polygon (:class:`~hierplan.geometry.SimplePolygon`): one convex
+within :data:`~hierplan.geometry.CONVEX_TOLERANCE` is taken as its convex hull, a concave one
+is cut into convex pieces. :attr:`World.obstacles` holds the convex pieces (what the planners,
+the physics and the OCP consume; their union is exactly the obstacles), each with the id of the
+obstacle it belongs to in :attr:`World.obstacle_ids`; :attr:`World.outlines` holds the
+outlines, one per obstacle (for rendering, clearance and messages).
 """
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -29,7 +37,7 @@ import numpy as np
 import yaml
 
 from hierplan.errors import HierplanError
-from hierplan.geometry import ConvexPolygon, PolygonError
+from hierplan.geometry import ConvexPolygon, PolygonError, SimplePolygon
 
 __all__ = [
     "BUNDLED_WORLDS",
@@ -45,7 +53,7 @@ __all__ = [
 ]
 
 #: Worlds shipped with hierplan, by name.
-BUNDLED_WORLDS = ("paper_known", "paper_unknown")
+BUNDLED_WORLDS = ("paper_known", "paper_unknown", "concave_field")
 
 
 class WorldError(HierplanError):
@@ -79,7 +87,19 @@ class UnknownSettings:
 
 @dataclass(frozen=True)
 class World:
-    """A validated world. Obstacles are :class:`ConvexPolygon` (counter-clockwise)."""
+    """A validated world.
+
+    Attributes:
+        obstacles: convex pieces (counter-clockwise) whose union is the obstacles.
+        obstacle_ids: per piece, the id of the obstacle it belongs to (pieces of one
+            obstacle share it); empty: 0..n-1, each piece its own obstacle.
+        outline_polygons: the obstacles' outlines, in id order, when any obstacle has more
+            than one piece: their pieces, concatenated, are ``obstacles`` (checked); empty
+            when every piece is an obstacle of its own. Read :attr:`outlines`.
+
+    Raises:
+        WorldError: ``obstacle_ids`` or ``outline_polygons`` do not match ``obstacles``.
+    """
 
     field_size: tuple[float, float]
     robot: Robot
@@ -89,6 +109,44 @@ class World:
     name: str = "world"
     unknown: UnknownSettings | None = None
     obstacle_ids: tuple[int, ...] = field(default=())
+    outline_polygons: tuple[SimplePolygon, ...] = field(default=())
+
+    def __post_init__(self) -> None:
+        n = len(self.obstacles)
+        if not self.outline_polygons:
+            return
+        pieces = [p for o in self.outline_polygons for p in o.pieces]
+        if len(pieces) != n or any(a is not b for a, b in zip(pieces, self.obstacles, strict=True)):
+            raise WorldError(
+                f"obstacles: {n} pieces that are not the {len(pieces)} pieces of the "
+                f"{len(self.outline_polygons)} outlines"
+            )
+        if self.obstacle_ids:
+            k = 0
+            for o in self.outline_polygons:
+                if len(set(self.obstacle_ids[k : k + len(o.pieces)])) != 1:
+                    raise WorldError(f"obstacle_ids: pieces {k}.. of one outline have other ids")
+                k += len(o.pieces)
+
+    @functools.cached_property
+    def outlines(self) -> tuple[SimplePolygon, ...]:
+        """One outline per obstacle (a convex piece is its own), in the order of
+        :attr:`outline_ids`."""
+        if self.outline_polygons:
+            return self.outline_polygons
+        return tuple(SimplePolygon.from_convex(p) for p in self.obstacles)
+
+    @functools.cached_property
+    def outline_ids(self) -> tuple[int, ...]:
+        """The id of each of :attr:`outlines` (that of its pieces)."""
+        ids = self.obstacle_ids or tuple(range(len(self.obstacles)))
+        if not self.outline_polygons:
+            return tuple(ids)
+        out, k = [], 0
+        for o in self.outline_polygons:
+            out.append(ids[k])
+            k += len(o.pieces)
+        return tuple(out)
 
     @property
     def width(self) -> float:
@@ -107,7 +165,7 @@ class World:
         """
         out: list[str] = []
         for label, p in (("start", self.start[:2]), ("goal", self.goal)):
-            for oid, poly in zip(self.obstacle_ids, self.obstacles, strict=True):
+            for oid, poly in zip(self.outline_ids, self.outlines, strict=True):
                 m = -poly.margin(p)  # distance from the obstacle, negative inside
                 if m < self.robot.radius:
                     depth = self.robot.radius - m
@@ -207,7 +265,7 @@ def parse_world(data: Any, name: str = "world") -> World:
         obs_raw = []
     if not isinstance(obs_raw, list):
         raise WorldError(f"obstacles: expected a list of polygons, got {type(obs_raw).__name__}")
-    polys: list[ConvexPolygon] = []
+    outlines: list[SimplePolygon] = []
     for i, poly in enumerate(obs_raw):
         key = f"obstacles[{i}]"
         if not isinstance(poly, list):
@@ -216,7 +274,7 @@ def parse_world(data: Any, name: str = "world") -> World:
             )
         verts = [_vector(p, f"{key}[{j}]", 2) for j, p in enumerate(poly)]
         try:
-            polys.append(ConvexPolygon.from_vertices(verts))
+            outlines.append(SimplePolygon.from_vertices(verts))
         except PolygonError as exc:
             raise WorldError(f"{key}: {exc}") from exc
 
@@ -248,10 +306,11 @@ def parse_world(data: Any, name: str = "world") -> World:
         robot=robot,
         start=(start[0], start[1], start[2]),
         goal=(goal[0], goal[1]),
-        obstacles=tuple(polys),
+        obstacles=tuple(p for o in outlines for p in o.pieces),
         name=wname,
         unknown=unknown,
-        obstacle_ids=tuple(range(len(polys))),
+        obstacle_ids=tuple(i for i, o in enumerate(outlines) for _ in o.pieces),
+        outline_polygons=() if all(o.convex for o in outlines) else tuple(outlines),
     )
 
 
@@ -289,14 +348,14 @@ def load_world(path: str | Path) -> World:
 
 
 def world_to_dict(world: World) -> dict[str, Any]:
-    """The world as plain data in the file format (obstacles counter-clockwise)."""
+    """The world as plain data in the file format (obstacle outlines counter-clockwise)."""
     out: dict[str, Any] = {
         "name": world.name,
         "field": list(world.field_size),
         "robot": {k: getattr(world.robot, k) for k in Robot.__dataclass_fields__},
         "start": list(world.start),
         "goal": list(world.goal),
-        "obstacles": [np.round(p.vertices, 6).tolist() for p in world.obstacles],
+        "obstacles": [np.round(p.vertices, 6).tolist() for p in world.outlines],
     }
     if world.unknown is not None:
         out["unknown"] = {

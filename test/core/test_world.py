@@ -113,11 +113,15 @@ BAD = [
         [[[0, 0], [1, 0], [float("nan"), 1]]],
         r"^obstacles\[0\]\[2\]\[0\]: must be finite",
     ),
-    ("obstacles", [[[0, 0], [2, 0], [1, 0.3], [1, 2]]], r"^obstacles\[0\]: .*not convex"),
     (
         "obstacles",
         [[[0, 0], [1, 1], [1, 0], [0, 1]]],
-        r"^obstacles\[0\]: .*(not convex|self-intersecting)",
+        r"^obstacles\[0\]: .*self-intersecting",
+    ),
+    (
+        "obstacles",
+        [[[0, 0], [2, 0], [2, 2], [1, -1], [0, 2]]],
+        r"^obstacles\[0\]: the polygon is self-intersecting",
     ),
     ("obstacles", [[[0, 0], [1, 1], [2, 2]]], r"^obstacles\[0\]: .*zero area"),
     ("obstacles", [[[0, 0], [1, 0], [1, "a"]]], r"^obstacles\[0\]\[2\]\[1\]: expected a number"),
@@ -142,8 +146,63 @@ def test_a_pentagram_is_refused_although_all_its_turns_agree() -> None:
     star = [[math.cos(4 * math.pi * k / 5), math.sin(4 * math.pi * k / 5)] for k in range(5)]
     data = good()
     data["obstacles"] = [[[x + 2, y + 1.2] for x, y in star]]
-    with pytest.raises(WorldError, match=r"obstacles\[0\]: .*(not convex|self-intersecting)"):
+    with pytest.raises(WorldError, match=r"obstacles\[0\]: .*self-intersecting"):
         parse_world(data)
+
+
+def test_a_polygon_a_hair_from_convex_is_taken_as_its_hull() -> None:
+    # One vertex 0.04 mm inside the convex hull (was refused "not convex").
+    data = good()
+    data["obstacles"] = [[[1.0, 1.0], [1.5, 1.0], [1.5, 1.5], [1.25, 1.5 - 4e-5], [1.0, 1.5]]]
+    w = parse_world(data)
+    assert len(w.obstacles) == 1
+    assert w.obstacles[0].area == pytest.approx(0.25)
+    assert w.outline_polygons == ()
+
+
+U_TRAP = [[1.5, 0.75], [2.1, 0.75], [2.1, 1.65], [1.5, 1.65], [1.5, 1.5], [1.95, 1.5],
+          [1.95, 0.9], [1.5, 0.9]]  # fmt: skip
+
+
+def test_a_concave_obstacle_becomes_convex_pieces_sharing_its_id() -> None:
+    data = good()
+    data["obstacles"] = [data["obstacles"][0], U_TRAP, [[0, 0], [2, 0], [1, 0.3], [1, 2]]]
+    data["start"] = [0.3, 2.0, 0.0]
+    w = parse_world(data)
+    assert w.outline_ids == (0, 1, 2)
+    assert [o.convex for o in w.outlines] == [True, False, False]
+    assert len(w.obstacles) == sum(len(o.pieces) for o in w.outlines) >= 1 + 2 + 2
+    assert w.obstacle_ids == tuple(i for i, o in enumerate(w.outlines) for _ in o.pieces)
+    u = w.outlines[1]
+    assert sum(p.area for p in u.pieces) == pytest.approx(u.area)
+    assert u.area == pytest.approx(0.6 * 0.9 - 0.45 * 0.6)
+    # Inside the U's notch: clear of the obstacle, not in collision.
+    notch = dict(data, start=[1.6, 1.2, 0.0])
+    assert parse_world(notch).collisions() == []
+    arm = dict(data, start=[1.7, 0.85, 0.0])
+    msgs = parse_world(arm).collisions()
+    assert len(msgs) == 1
+    assert "inside obstacle 1" in msgs[0]
+
+
+def test_concave_outlines_round_trip_through_a_file(tmp_path: Path) -> None:
+    w = load_world("concave_field")
+    assert any(not o.convex for o in w.outlines)
+    p = tmp_path / "w.yaml"
+    p.write_text(yaml.safe_dump(world_to_dict(w)))
+    w2 = load_world(p)
+    assert w2.outline_ids == w.outline_ids
+    for a, b in zip(w.outlines, w2.outlines, strict=True):
+        assert a.vertices == pytest.approx(b.vertices, abs=1e-6)
+    assert len(w2.obstacles) == len(w.obstacles)
+
+
+def test_pieces_that_are_not_the_outlines_pieces_are_refused() -> None:
+    import dataclasses
+
+    w = load_world("concave_field")
+    with pytest.raises(WorldError, match=r"not the .* pieces of the 3 outlines"):
+        dataclasses.replace(w, obstacles=w.obstacles[1:])
 
 
 @pytest.mark.parametrize(
@@ -186,6 +245,22 @@ def test_check_world_cli_accepts_bundled_worlds(name: str) -> None:
     r = run_cli("check-world", str(bundled_world_path(name)))
     assert r.returncode == 0, r.stderr
     assert "ok" in r.stdout
+
+
+def test_check_world_cli_names_the_crossing_obstacle_with_exit_2(tmp_path: Path) -> None:
+    data = good()
+    square = [[0.5, 2.0], [0.7, 2.0], [0.7, 2.2], [0.5, 2.2]]
+    data["obstacles"] = [square, square, square, [[2, 1], [2.4, 1.4], [2.4, 1], [2, 1.4]]]
+    p = tmp_path / "bad.yaml"
+    p.write_text(yaml.safe_dump(data))
+    r = run_cli("check-world", str(p))
+    assert r.returncode == 2
+    assert "obstacles[3]: " in r.stderr
+    assert "self-intersecting" in r.stderr
+    data["obstacles"][3] = [[2, 1], [2.4, 1], [2.4, 1.4], [2.2, 1.4 - 4e-5], [2, 1.4]]
+    p.write_text(yaml.safe_dump(data))
+    r = run_cli("check-world", str(p))
+    assert r.returncode == 0, r.stderr
 
 
 def test_check_world_cli_refuses_malformed_with_exit_2(tmp_path: Path) -> None:

@@ -1,4 +1,5 @@
-"""Planar geometry: convex polygons in vertex and half-plane form."""
+"""Planar geometry: convex polygons in vertex and half-plane form; simple polygons and their
+convex pieces."""
 
 from __future__ import annotations
 
@@ -10,12 +11,16 @@ from hierplan.geometry.polygon import (
     is_convex,
     signed_area,
 )
+from hierplan.geometry.simple import CONVEX_TOLERANCE, SimplePolygon, convex_pieces
 
 __all__ = [
+    "CONVEX_TOLERANCE",
     "ConvexPolygon",
     "GeometryError",
     "PolygonError",
+    "SimplePolygon",
     "clip_halfplane",
+    "convex_pieces",
     "halfplanes",
     "is_convex",
     "signed_area",

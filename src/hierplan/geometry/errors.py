@@ -12,4 +12,5 @@ class GeometryError(HierplanError):
 
 
 class PolygonError(GeometryError):
-    """A polygon is malformed: too few vertices, NaN, degenerate, self-intersecting or non-convex."""
+    """A polygon is malformed: too few vertices, NaN, degenerate, self-intersecting, or
+    non-convex where a convex one is needed."""

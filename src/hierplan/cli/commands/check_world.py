@@ -43,8 +43,12 @@ def run(args: argparse.Namespace) -> int:
     )
     sx, sy, sth = world.start
     print(f"  start: ({sx}, {sy}) heading {sth} rad; goal: ({world.goal[0]}, {world.goal[1]})")
-    area = sum(p.area for p in world.obstacles)
-    print(f"  obstacles: {len(world.obstacles)} convex polygons covering {area:.4f} m^2")
+    area = sum(p.area for p in world.outlines)
+    concave = sum(not o.convex for o in world.outlines)
+    print(
+        f"  obstacles: {len(world.outlines)} polygons ({concave} non-convex; "
+        f"{len(world.obstacles)} convex pieces) covering {area:.4f} m^2"
+    )
     if world.unknown is not None:
         u = world.unknown
         print(
