@@ -19,7 +19,9 @@ Design matrices (value and derivatives at given times) are built once per struct
 
 from __future__ import annotations
 
+import bisect
 import functools
+import math
 from dataclasses import dataclass, field
 from functools import cached_property
 
@@ -132,9 +134,9 @@ class SplineBasis:
 
     def fit(self, times: ArrayLike, points: ArrayLike) -> FloatArray:
         """Least-squares control points (n x 2) of the curve through ``points`` at ``times``."""
-        m = self.design(times)
-        sol, *_ = np.linalg.lstsq(m, np.asarray(points, dtype=np.float64), rcond=None)
-        return np.asarray(sol, dtype=np.float64)
+        t = np.ascontiguousarray(times, dtype=np.float64).ravel()
+        pinv = _fit_matrix(self, t.tobytes())
+        return np.asarray(pinv @ np.asarray(points, dtype=np.float64), dtype=np.float64)
 
 
 @functools.lru_cache(maxsize=256)
@@ -148,6 +150,32 @@ def _dense_grid(basis: SplineBasis, k: int) -> tuple[FloatArray, FloatArray, Flo
     return out
 
 
+@functools.lru_cache(maxsize=256)
+def _fit_matrix(basis: SplineBasis, times: bytes) -> FloatArray:
+    """The least-squares fit's pseudo-inverse for ``times`` (float64 bytes): receding-horizon
+    guesses re-fit on the same few grids every step."""
+    out = np.asarray(np.linalg.pinv(basis.design(np.frombuffer(times, dtype=np.float64))))
+    out.setflags(write=False)
+    return out
+
+
+@functools.lru_cache(maxsize=256)
+def _taylor_matrix(basis: SplineBasis) -> FloatArray:
+    """``(pieces, degree + 1, n)``: row ``[j, k]`` maps control points to ``S^(k)(b_j+) / k!``,
+    the Taylor coefficients of piece ``j`` at its start ``b_j``."""
+    d, bp = basis.degree, basis.breakpoints
+    # Interpolate each piece's polynomial at d + 1 Chebyshev points inside it (values only:
+    # derivatives of a spline with repeated interior knots are not all defined at the knots).
+    u = 0.5 - 0.5 * np.cos((2.0 * np.arange(d + 1) + 1.0) * np.pi / (2.0 * d + 2.0))
+    out = np.empty((basis.pieces, d + 1, basis.n_control))
+    for j in range(basis.pieces):
+        s = u * (bp[j + 1] - bp[j])
+        vander = np.vander(s, d + 1, increasing=True)
+        out[j] = np.linalg.solve(vander, basis.design(bp[j] + s))
+    out.setflags(write=False)
+    return out
+
+
 @dataclass(frozen=True)
 class SplineTrajectory:
     """A planar trajectory: ``basis`` and control points (n x 2, metres), starting at
@@ -158,6 +186,9 @@ class SplineTrajectory:
     start_time: float = 0.0
     _splines: dict[int, BSpline] = field(
         default_factory=dict, init=False, repr=False, compare=False
+    )
+    _taylor: list[tuple[float, tuple[tuple[float, float], ...]]] = field(
+        default_factory=list, init=False, repr=False, compare=False
     )
 
     def __post_init__(self) -> None:
@@ -179,12 +210,43 @@ class SplineTrajectory:
             self._splines[derivative] = base.derivative(derivative) if derivative else base
         return self._splines[derivative]
 
+    def _pieces(self) -> list[tuple[float, tuple[tuple[float, float], ...]]]:
+        """Per piece: its start (s) and the Taylor coefficients ``S^(k)(start+) / k!`` (x, y)
+        for ``k = 0..degree``, evaluated once from the right of each breakpoint."""
+        if not self._taylor:
+            bp = self.basis.breakpoints[:-1]
+            coef = _taylor_matrix(self.basis) @ self.control_points  # (pieces, degree + 1, 2)
+            self._taylor.extend(
+                (float(b), tuple((float(c[0]), float(c[1])) for c in coef[j]))
+                for j, b in enumerate(bp)
+            )
+        return self._taylor
+
+    def _scalar(self, tau: float, derivative: int) -> FloatArray:
+        """``S^(derivative)(tau)`` for one local time by Horner's rule on the piece's
+        polynomial: the follower evaluates the curve at 50 Hz, where a spline call's overhead
+        dominates."""
+        pieces = self._pieces()
+        tau = min(max(tau, 0.0), self.basis.horizon)
+        j = bisect.bisect_right(self.basis.breakpoints, tau) - 1
+        j = min(max(j, 0), len(pieces) - 1)
+        start, coef = pieces[j]
+        s = tau - start
+        x = y = 0.0
+        for k in range(len(coef) - 1, derivative - 1, -1):
+            f = math.perm(k, derivative)
+            x = x * s + f * coef[k][0]
+            y = y * s + f * coef[k][1]
+        return np.array([x, y])
+
     def local(self, tau: ArrayLike, derivative: int = 0) -> FloatArray:
         """``S^(derivative)`` at local times ``tau`` (s since start), clipped to ``[0, T]``.
 
         Returns an array (len(tau) x 2) for array input, (2,) for a scalar.
         """
         t = np.asarray(tau, dtype=np.float64)
+        if t.ndim == 0 and 0 <= derivative <= self.basis.degree:
+            return self._scalar(float(t), derivative)
         out = self._spline(derivative)(np.clip(t, 0.0, self.basis.horizon))
         return np.asarray(out, dtype=np.float64)
 

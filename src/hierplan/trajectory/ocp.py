@@ -47,6 +47,7 @@ from __future__ import annotations
 import contextlib
 import math
 import os
+import threading
 import time
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, replace
@@ -261,6 +262,11 @@ class _Structure:
             ]
         )
         self.tc = tc
+        #: Held around every call of this structure's solvers: CasADi functions keep working
+        #: memory per object, and a structure is shared by every OCP of the process.
+        self.lock = threading.Lock()
+        #: Whether :meth:`FeasibleSetOCP.warm_up` has called its solvers once.
+        self.primed = False
         M1, M2 = ca.DM(basis.design(tc, 1)), ca.DM(basis.design(tc, 2))
         X = ca.SX.sym("P", n, 2)
         p0, h, tgt, acc = (ca.SX.sym(s, 2) for s in ("p0", "h", "target", "acc"))
@@ -354,6 +360,10 @@ class _Structure:
         kn = basis.knots
         self.step1 = (kn[basis.degree + 1] - kn[1]) / basis.degree * umax
 
+
+#: The built structures of this process, by (robot, configuration, edge count, phase in ms).
+_SHARED: dict[tuple[Robot, OCPConfig, int, int], _Structure] = {}
+_SHARED_LOCK = threading.Lock()
 
 #: Solver return codes whose point is used if (and only if) it passes the certificate.
 _USABLE = (
@@ -452,7 +462,6 @@ class FeasibleSetOCP:
         self.config = config or OCPConfig()
         self.config.validate()
         self.basis = self.config.basis()
-        self._structures: dict[tuple[int, int], _Structure] = {}
         self._duals: dict[tuple[int, bool], tuple[Any, Any]] = {}
         self._bounds: dict[tuple[bytes, bytes], tuple[Any, Any]] = {}
         #: The phases (s) :meth:`warm_up` builds: a receding-horizon planner sets the phases
@@ -467,12 +476,17 @@ class FeasibleSetOCP:
         """The built NLP for sets of up to ``max_edges`` edges and the given phase (s, rounded
         to 1 ms); each is built once and cached. The edge count is rounded up to an even
         number (at least 4): triangles share the quadrilaterals' structure through padding
-        rows, which halves the structures a run needs (each costs ~0.1-0.2 s to build)."""
+        rows, which halves the structures a run needs (each costs ~0.1-0.2 s to build).
+        Structures are shared by every OCP of the process with an equal robot and
+        configuration (a sweep's runs, a node's restarts): they hold no state of a run."""
         m = max(4, max_edges + max_edges % 2)
-        key = (m, round(phase * 1000))
-        if key not in self._structures:
-            self._structures[key] = _Structure(self.robot, self.config, m, key[1] / 1000)
-        return self._structures[key]
+        ms = round(phase * 1000)
+        key = (self.robot, self.config, m, ms)
+        with _SHARED_LOCK:
+            st = _SHARED.get(key)
+            if st is None:
+                st = _SHARED[key] = _Structure(self.robot, self.config, m, ms / 1000)
+        return st
 
     def warm_up(self) -> None:
         """Build the structures of every phase in :attr:`phases` for every edge count up to
@@ -480,7 +494,10 @@ class FeasibleSetOCP:
         run pays for one."""
         for edges in range(4, max(4, self.config.max_set_edges) + 1, 2):
             for phase in self.phases:
-                self._prime(self.structure(edges, phase))
+                st = self.structure(edges, phase)
+                if not st.primed:
+                    self._prime(st)
+                    st.primed = True
 
     def _prime(self, st: _Structure) -> None:
         """Call each solver of ``st`` once on a trivial problem (straight ahead at half speed,
@@ -646,12 +663,12 @@ class FeasibleSetOCP:
         """One solver call and the certificate of its result (timed together)."""
         n, p = st.n, args["p"]
         t0, c0 = time.perf_counter(), time.process_time()
-        with quiet():
+        with st.lock, quiet():
             sol = solver(**args)
-        try:
-            stats = solver.stats()
-        except RuntimeError:  # some plugins fail to report a status string on error
-            stats = {"return_status": "no status", "success": False}
+            try:
+                stats = solver.stats()
+            except RuntimeError:  # some plugins fail to report a status string on error
+                stats = {"return_status": "no status", "success": False}
         status = str(stats.get("return_status", "unknown"))
         iters = int(stats.get("iter_count", -1))
         xs = np.asarray(sol["x"], dtype=np.float64).ravel()

@@ -103,3 +103,23 @@ def test_a_shorter_first_piece_keeps_the_grid_and_represents_the_restricted_curv
     assert new.piece_of(0.35) == 1
     with pytest.raises(SplineError, match="first_piece"):
         SplineBasis(3, 8, 3, 4.0, first_piece=5.0)
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    d=st.integers(1, 5),
+    n_pieces=st.integers(1, 6),
+    data=st.data(),
+)
+def test_one_time_evaluates_as_the_array_form(d: int, n_pieces: int, data: st.DataObject) -> None:
+    s = data.draw(st.integers(1, d))
+    first = data.draw(st.one_of(st.none(), st.floats(0.05, 1.0)))
+    if n_pieces == 1:
+        first = None
+    basis = SplineBasis(degree=d, pieces=n_pieces, smoothness=s, horizon=2.0, first_piece=first)
+    rng = np.random.default_rng(data.draw(st.integers(0, 2**31)))
+    traj = SplineTrajectory(basis, rng.normal(size=(basis.n_control, 2)), start_time=1.0)
+    times = [*rng.uniform(-0.5, 2.5, 20), *basis.breakpoints]
+    for k in range(min(s, d) + 1):
+        one = np.array([traj.local(float(t), k) for t in times])
+        np.testing.assert_allclose(one, traj.local(np.array(times), k), rtol=1e-9, atol=1e-9)

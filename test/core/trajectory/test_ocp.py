@@ -170,3 +170,18 @@ def test_structures_are_shared_by_edge_count_buckets_and_cover_the_rhc_phases() 
     assert res.ok, res.status
     assert res.trajectory is not None
     _dense_check(res.trajectory, [tri] * ocp.basis.pieces)
+
+
+def test_ocps_of_one_robot_and_configuration_share_structures_and_solve_alike() -> None:
+    cfg = OCPConfig()
+    a, b = FeasibleSetOCP(ROBOT, cfg), FeasibleSetOCP(ROBOT, cfg)
+    assert a.structure(4, 0.1) is b.structure(4, 0.1)
+    other = FeasibleSetOCP(Robot(max_wheel_speed=0.1), cfg)
+    assert other.structure(4, 0.1) is not a.structure(4, 0.1)
+    # A shared structure carries no state of a run: the second OCP's cold solve is the first's.
+    ra, rb = _solve(a, 0.5), _solve(b, 0.5)
+    assert ra.ok, ra.status
+    assert rb.ok, rb.status
+    assert ra.control_points is not None
+    assert rb.control_points is not None
+    np.testing.assert_allclose(ra.control_points, rb.control_points, atol=1e-9)
