@@ -20,11 +20,14 @@ COMB = [[0, 0], [5, 0], [5, 2], [4, 2], [4, 1], [3, 1], [3, 2], [2, 2], [2, 1], 
 
 
 def assert_exact_cover(poly: SimplePolygon, given: list[list[float]]) -> None:
-    """The pieces are convex, do not overlap and their union is the given outline."""
+    """The pieces are convex, do not overlap and their union is the given outline (up to the
+    nanometre slivers of dropped near-collinear vertices)."""
     outline = shapely.Polygon(given)
     union = shapely.union_all([shapely.Polygon(p.vertices) for p in poly.pieces])
-    assert union.symmetric_difference(outline).area <= 1e-9 * outline.area
-    assert sum(p.area for p in poly.pieces) == pytest.approx(outline.area, rel=1e-9)
+    assert union.buffer(1e-8).covers(outline)
+    assert outline.buffer(1e-8).covers(union)
+    area = sum(p.area for p in poly.pieces)
+    assert area == pytest.approx(outline.area, rel=1e-9, abs=1e-8 * outline.length)
     assert all(is_convex(p.vertices) for p in poly.pieces)
 
 
@@ -122,7 +125,7 @@ def test_pieces_cover_any_simple_polygon_exactly(verts: list[list[float]]) -> No
     except PolygonError:
         return  # nearly degenerate (e.g. two vertices a hair apart): refused, not mis-cut
     if poly.convex:
-        assert shapely.Polygon(poly.vertices).covers(outline)
+        assert shapely.Polygon(poly.vertices).buffer(1e-8).covers(outline)
         assert shapely.Polygon(poly.vertices).area - outline.area <= 1e-3 * outline.length
         return
     assert_exact_cover(poly, verts)

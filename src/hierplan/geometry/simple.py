@@ -183,8 +183,18 @@ class SimplePolygon:
         if shapely.covers(shape.buffer(convex_tolerance, quad_segs=8), hull):
             piece = ConvexPolygon.from_vertices(shapely.get_coordinates(hull)[:-1])
             return cls.from_convex(piece)
+        pieces = convex_pieces(v)
+        # A spike or sliver thinner than the rounding tolerance loses its tip when its piece
+        # drops near-collinear vertices: refuse it rather than under-report the obstacle.
+        reach = np.min([-p.margins(v) for p in pieces], axis=0)
+        if float(reach.max()) > 1e-7 * scale:
+            k = int(np.argmax(reach))
+            raise PolygonError(
+                f"the polygon is degenerate: vertex {k} ({v[k, 0]}, {v[k, 1]}) ends a spike or "
+                "sliver of no width"
+            )
         v.setflags(write=False)
-        return cls(vertices=v, pieces=tuple(convex_pieces(v)))
+        return cls(vertices=v, pieces=tuple(pieces))
 
     @property
     def convex(self) -> bool:
