@@ -269,7 +269,7 @@ def plot_map(run: RunData, world: World, path: Path, title: str = "") -> None:
                 )
         if last and len(plan.waypoints):
             ax.plot(*plan.waypoints.T, "--", color="tab:green", lw=1.5, label="global path")
-    for poly in world.obstacles:
+    for poly in world.outlines:
         ax.add_patch(Polygon(poly.vertices, closed=True, color="0.35"))
     step = max(1, len(run.trajectories) // 40)
     labelled = False

@@ -104,7 +104,7 @@ class Renderer:
         big[:] = self.style.surround_bgr
         fw, fh = world.field_size
         self._fill(big, [(0, 0), (fw, 0), (fw, fh), (0, fh)], self.style.floor_bgr)
-        for poly in world.obstacles:
+        for poly in world.outlines:  # any simple polygon: fillPoly fills concave loops
             self._fill(big, poly.vertices, self.style.obstacle_bgr)
         self._big = big
         self._static = np.asarray(cv2.resize(big, (w, h), interpolation=cv2.INTER_AREA), np.uint8)

@@ -196,3 +196,20 @@ def test_the_bounding_circle_rejection_never_changes_the_contact_test() -> None:
     rng = np.random.default_rng(0)
     for x, y in rng.uniform([0.0, 0.0], w.field_size, size=(3000, 2)):
         assert disc_collision(w, x, y, bounds=bounds) == disc_collision(w, x, y)
+
+
+def test_a_concave_obstacle_collides_by_its_outline_not_its_hull() -> None:
+    world = load_world("concave_field")  # U: arms y 0.75-0.9 and 1.5-1.65, back x 1.95-2.1
+    r = world.robot.radius
+    assert disc_collision(world, 1.7, 1.2) is None  # in the notch, 0.3 m from either arm
+    assert disc_collision(world, 1.7, 0.9 + r + 1e-6) is None
+    hit = disc_collision(world, 1.7, 0.9 + r - 1e-6)
+    assert hit is not None
+    assert "obstacle 0" in hit
+    assert disc_collision(world, 1.95 - r + 1e-6, 1.2) is not None  # the back wall from inside
+    m = QwerkModel(world, CFG)
+    m.pose = Pose2D(1.6, 1.2, 0.0)  # in the notch, facing the back wall
+    m.apply(speed_command(CFG, 0.15, 0.15))
+    hits = [s for s in (m.advance(0.01) for _ in range(500)) if s.collision]
+    assert hits
+    assert hits[0].pose.x <= 1.95 - r  # stopped clear of the back wall's inner face

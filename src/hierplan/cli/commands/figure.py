@@ -105,7 +105,7 @@ def draw_plan(world: World, plan: GlobalPlan, out: Path, dpi: int = 150) -> None
                     g, fill=False, ec="#c0392b", ls="--", lw=1, label="grown" if i == 0 else None
                 )
             )
-    for i, o in enumerate(world.obstacles):
+    for i, o in enumerate(world.outlines):
         ax.add_patch(
             Polygon(o.vertices, fc="#555555", ec="black", label="obstacles" if i == 0 else None)
         )

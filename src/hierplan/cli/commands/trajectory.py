@@ -84,7 +84,7 @@ def write_figure(path: str, world: World, record: dict[str, Any]) -> None:
     fig, (ax, aw) = plt.subplots(1, 2, figsize=(13, 4.8), gridspec_kw={"width_ratios": [1.4, 1]})
     for s in record["feasible_sets"]:
         ax.add_patch(Patch(s, closed=True, fc=(0.3, 0.6, 1.0, 0.15), ec=(0.2, 0.4, 0.9, 0.6)))
-    for poly in world.obstacles:
+    for poly in world.outlines:
         ax.add_patch(Patch(poly.vertices.tolist(), closed=True, fc="0.35", ec="k"))
     if record["waypoints"]:
         wx, wy = zip(*record["waypoints"], strict=True)
