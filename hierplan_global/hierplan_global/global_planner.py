@@ -250,8 +250,12 @@ class GlobalPlannerNode(Node):
         if self._frame_ok("obstacles", msg.header.frame_id):
             assert self._ex is not None
             loops = [points_array(m.vertices) for m in msg.obstacles]
+            ids = [int(m.id) for m in msg.obstacles]
+            # The executive grows the obstacles by the message's outline bound.
             self._emit(
-                self._ex.on_obstacles(loops, [int(m.id) for m in msg.obstacles], self._now())
+                self._ex.on_obstacles(
+                    loops, ids, self._now(), outline_bound=float(msg.outline_bound)
+                )
             )
 
     def _on_goal(self, msg: PoseStamped) -> None:

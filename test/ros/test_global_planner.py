@@ -284,6 +284,14 @@ def test_without_a_map_nothing_is_planned_until_the_obstacles_arrive(
     _check_plan(sets[-1], (0.5, 1.0), (2.5, 1.0))
     path = shapely.LineString(_xy(sets[-1].waypoints))
     assert path.distance(shapely.box(1.4, 0.5, 1.6, 1.5)) >= 0.1 - 1e-6
+    # The same wall with an outline bound: the node hands it on, the executive grows the wall
+    # by it, and the new path keeps the planned radius (0.1 + 0.02 m margin) from the grown one.
+    count = len(sets)
+    wall.outline_bound = 0.05
+    obs_pub.publish(wall)
+    _wait(probe, node, lambda: len(sets) > count, "a plan around the wall grown by the bound")
+    path = shapely.LineString(_xy(sets[-1].waypoints))
+    assert path.distance(shapely.box(1.4, 0.5, 1.6, 1.5)) >= 0.12 + 0.05 - 1e-6
 
 
 def test_a_bad_world_file_is_reported_not_fatal(graph: Graph, probe: Probe) -> None:

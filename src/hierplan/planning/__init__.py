@@ -36,6 +36,7 @@ from hierplan.planning.executive import (
     GlobalExecutiveConfig,
     GlobalOutput,
     check_obstacles,
+    grow_by_outline_bound,
 )
 from hierplan.planning.feasible import (
     feasible_sets_along_path,
@@ -106,6 +107,7 @@ __all__ = [
     "feasible_sets_for_channel",
     "feasible_sets_inflated",
     "funnel",
+    "grow_by_outline_bound",
     "grow_obstacles",
     "make_planner",
     "path_channel",

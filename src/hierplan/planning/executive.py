@@ -38,6 +38,12 @@ Rules (the contract the node's documentation repeats):
   :func:`check_obstacles`; checked cheaply, before any polygon is built), an empty list while
   a non-empty map is known, a NaN pose or goal: status ``INVALID_INPUT`` naming the topic and
   the fault, and the last valid map and plan stay.
+* **Outline bound.** An obstacle list may come with an outline bound (m, ``outline_bound`` of
+  ``ObstacleArray``): each real obstacle lies inside its published polygons grown by it. The
+  executive grows every polygon of the list by the bound (:func:`grow_by_outline_bound`, an
+  outer polygonal approximation of the Minkowski sum with a disc of that radius) before it
+  becomes the map, so the planner never sees an obstacle smaller than the real one. A world
+  file's static obstacles are exact (bound 0).
 * **Safety margin.** The executive owns it: ``robot`` is the bare robot, the planner plans
   for ``robot.radius + safety_margin`` and is built with ``recovery_margin=safety_margin``
   (a start that tracking error carried into the margin is led back).
@@ -60,6 +66,7 @@ from numpy.typing import ArrayLike
 
 from hierplan.errors import HierplanError
 from hierplan.geometry import ConvexPolygon
+from hierplan.planning.cspace import grow_obstacles, segments_for_tolerance
 from hierplan.planning.errors import ExecutiveConfigError, InvalidObstaclesError
 from hierplan.planning.known import GlobalPlan, PlanFailure
 from hierplan.planning.registry import GlobalPlanner, PlanRequest, make_planner
@@ -69,10 +76,12 @@ from hierplan.world import SAFETY_MARGIN, Robot
 __all__ = [
     "DEFAULT_FIELD_SIZE",
     "FAILURE_STATUS",
+    "OUTLINE_GROWTH_TOLERANCE",
     "GlobalExecutive",
     "GlobalExecutiveConfig",
     "GlobalOutput",
     "check_obstacles",
+    "grow_by_outline_bound",
 ]
 
 #: The paper's field, m (width, height).
@@ -92,6 +101,9 @@ FAILURE_STATUS: Mapping[PlanFailure, Status] = MappingProxyType(
 
 _KEEP = "keeping the last valid plan"
 
+#: m: the most the polygon grown by an outline bound may extend beyond the exact growth.
+OUTLINE_GROWTH_TOLERANCE = 0.001
+
 
 @dataclass(frozen=True)
 class GlobalExecutiveConfig:
@@ -104,6 +116,7 @@ class GlobalExecutiveConfig:
             previous planning attempt, s (>= 0).
         max_obstacles: most obstacles one list may hold (>= 1).
         max_vertices: most vertices one obstacle polygon may have (>= 3).
+        max_outline_bound: largest outline bound an obstacle list may carry, m (>= 0).
         field_slack: how far outside the field ``[0, w] x [0, h]`` an obstacle vertex may lie,
             m (>= 0; generous: obstacles may reach over the field's edge).
 
@@ -116,9 +129,15 @@ class GlobalExecutiveConfig:
     max_obstacles: int = 1000
     max_vertices: int = 256
     field_slack: float = 1.0
+    max_outline_bound: float = 0.5
 
     def __post_init__(self) -> None:
-        for name in ("corridor_tolerance", "min_replan_interval", "field_slack"):
+        for name in (
+            "corridor_tolerance",
+            "min_replan_interval",
+            "field_slack",
+            "max_outline_bound",
+        ):
             v = getattr(self, name)
             if (
                 isinstance(v, bool)
@@ -232,6 +251,27 @@ def check_obstacles(
         except HierplanError as exc:
             raise InvalidObstaclesError(f"obstacles[{i}] (id {out_ids[i]}): {exc}") from None
     return polys, out_ids
+
+
+def grow_by_outline_bound(
+    polygons: Sequence[ConvexPolygon], bound: float, tolerance: float = OUTLINE_GROWTH_TOLERANCE
+) -> list[ConvexPolygon]:
+    """Each polygon grown by ``bound`` (m, >= 0): the exact Minkowski sum with the regular
+    polygon circumscribed about the disc of radius ``bound``, so it contains every point
+    within ``bound`` of the polygon and reaches at most ``tolerance`` (m) farther. The
+    polygons themselves (not copies) for a bound of 0.
+
+    Raises:
+        InvalidObstaclesError: ``bound`` is not a finite number >= 0.
+    """
+    if isinstance(bound, bool) or not (
+        isinstance(bound, int | float) and math.isfinite(bound) and bound >= 0
+    ):
+        raise InvalidObstaclesError(f"outline_bound must be a finite number >= 0 m, got {bound!r}")
+    if bound == 0 or not polygons:
+        return list(polygons)
+    grown = grow_obstacles(polygons, float(bound), segments_for_tolerance(float(bound), tolerance))
+    return [ConvexPolygon.from_vertices(g) for g in grown]
 
 
 def _same_map(a: Sequence[ConvexPolygon], b: Sequence[ConvexPolygon]) -> bool:
@@ -445,17 +485,34 @@ class GlobalExecutive:
         ids: Sequence[int],
         now: float,
         topic: str = "obstacles",
+        outline_bound: float = 0.0,
     ) -> GlobalOutput:
         """A new obstacle list (the map), e.g. from the localiser.
 
-        ``obstacles`` are polygons or (n, 2) vertex loops (m); ``ids`` one per obstacle
-        (negative: use the index) or empty. Refused (``INVALID_INPUT`` naming ``topic`` and
-        the fault, map and plan unchanged): anything :func:`check_obstacles` refuses, and an
-        empty list while a non-empty map is known. The same map as the current one (with a
-        plan) changes nothing; a new or first map replans at once.
+        ``obstacles`` are polygons or (n, 2) vertex loops (m; the convex pieces of a
+        non-convex obstacle share its id); ``ids`` one per obstacle (negative: use the index)
+        or empty; ``outline_bound`` (m) how far each real obstacle may reach beyond its
+        polygons: every polygon is grown by it (:func:`grow_by_outline_bound`) before it
+        becomes the map. Refused (``INVALID_INPUT`` naming ``topic`` and the fault, map and
+        plan unchanged): anything :func:`check_obstacles` refuses, a bound that is not a
+        finite number in [0, ``max_outline_bound``], and an empty list while a non-empty map
+        is known. The same map as the current one (with a plan) changes nothing; a new or
+        first map (a new bound included) replans at once.
         """
+        limit = self._config.max_outline_bound
+        if isinstance(outline_bound, bool) or not (
+            isinstance(outline_bound, int | float)
+            and math.isfinite(outline_bound)
+            and 0 <= outline_bound <= limit
+        ):
+            return self.reject(
+                topic,
+                f"outline_bound: expected a finite number in [0, {limit}] m, got "
+                f"{outline_bound!r}; keeping the last valid map",
+            )
         try:
             polys, out_ids = check_obstacles(obstacles, ids, self._field, self._config)
+            polys = grow_by_outline_bound(polys, float(outline_bound))
         except InvalidObstaclesError as exc:
             return self.reject(topic, f"{exc}; keeping the last valid map")
         if not polys and self._obstacles:

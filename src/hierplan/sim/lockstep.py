@@ -296,8 +296,8 @@ def _run(world: World, cfg: SimConfig, run: SimRun) -> None:
         elif kind == _POSE:
             pose, extra = data
             if pose is None:
-                polys, ids = extra
-                stack.deliver(gex.on_obstacles(polys, ids, t))
+                polys, ids, bound = extra
+                stack.deliver(gex.on_obstacles(polys, ids, t, outline_bound=bound))
                 continue
             stack.deliver(gex.on_pose(pose, t))
             if follower.on_pose(pose, stamp=extra, now=t):
@@ -380,13 +380,17 @@ class _Camera:
         self.renderer = Renderer(world, cal, RenderOptions(noise=2.0, blur=0.7), markers)
         self.executive = LocaliserExecutive(Localiser(cal, markers, track=True))
         self.rng = rng
+        #: m: the outline bound the localiser node publishes with these obstacles
+        #: (ObstacleArray.outline_bound); the global executive grows them by it.
+        self.outline_bound = 0.0
 
     def frame(
         self, truth: tuple[float, float, float], now: float
-    ) -> tuple[tuple[float, float, float] | None, tuple[list[Any], list[int]] | None]:
+    ) -> tuple[tuple[float, float, float] | None, tuple[list[Any], list[int], float] | None]:
         out = self.executive.on_frame(self.renderer.render(truth, self.rng), now)
         pose = None if out.pose is None else (out.pose.x, out.pose.y, out.pose.theta)
         obstacles = None
         if out.obstacles is not None:
-            obstacles = ([o.polygon for o in out.obstacles], [o.id for o in out.obstacles])
+            polys = [o.polygon for o in out.obstacles]
+            obstacles = (polys, [o.id for o in out.obstacles], self.outline_bound)
         return pose, obstacles

@@ -521,3 +521,54 @@ def test_known_planner_failures_become_typed_statuses() -> None:
     assert out.status is Status.START_OCCUPIED
     assert f"obstacle {world.obstacle_ids[0]}" in out.message
     assert ex.plan_id == 2
+
+
+# ----- the outline bound of an obstacle list ---------------------------------------------------
+def test_an_outline_bound_grows_every_obstacle_before_it_becomes_the_map() -> None:
+    import shapely
+
+    from hierplan.planning.executive import OUTLINE_GROWTH_TOLERANCE
+
+    ex, fake = _planned()
+    pieces = [_square(1.0, 1.0), [(2.0, 0.5), (2.3, 0.5), (2.1, 0.8)]]
+    out = ex.on_obstacles(pieces, [3, 3], 1.0, outline_bound=0.04)
+    assert out.status is Status.OK
+    assert out.plan is not None
+    seen = fake.requests[-1].obstacles
+    assert list(fake.requests[-1].obstacle_ids) == [3, 3]
+    for given, grown in zip(pieces, seen, strict=True):
+        g, exact = shapely.Polygon(grown.vertices), shapely.Polygon(given).buffer(0.04, 64)
+        assert g.covers(exact)
+        assert exact.buffer(OUTLINE_GROWTH_TOLERANCE + 1e-9).covers(g)
+    assert ex.obstacles == seen
+    # The same list with the same bound changes nothing; with another bound it replans.
+    assert ex.on_obstacles(pieces, [3, 3], 2.0, outline_bound=0.04).plan is None
+    again = ex.on_obstacles(pieces, [3, 3], 3.0, outline_bound=0.0)
+    assert again.plan is not None
+    assert fake.requests[-1].obstacles[0].vertices == pytest.approx(np.array(pieces[0]))
+
+
+@pytest.mark.parametrize("bound", [float("nan"), -0.01, float("inf"), 0.6, True])
+def test_a_bad_outline_bound_keeps_the_last_map_and_plan(bound: Any) -> None:
+    ex, fake = _planned()
+    out = ex.on_obstacles([_square(1.0, 1.0)], [], 1.0, outline_bound=bound)
+    assert out.status is Status.INVALID_INPUT
+    assert out.message.startswith("obstacles: outline_bound: ")
+    assert ex.obstacles == [BOX]
+    assert len(fake.requests) == 1
+
+
+def test_a_gap_narrower_than_the_robot_once_grown_by_the_bound_is_not_planned_through() -> None:
+    # Two walls leave a 0.26 m gap: the planned disc (0.22 m across) fits; grown by 0.03 m on
+    # each side the gap is 0.20 m and the only way is shut.
+    walls = [
+        [(1.4, 0.0), (1.6, 0.0), (1.6, 0.87), (1.4, 0.87)],
+        [(1.4, 1.13), (1.6, 1.13), (1.6, 2.0), (1.4, 2.0)],
+    ]
+    ex = GlobalExecutive("known", None, FIELD, Robot(radius=0.09), SAFETY_MARGIN, None, START, GOAL)
+    out = ex.on_obstacles(walls, [0, 1], 0.0)
+    assert out.status is Status.OK, out.message
+    out = ex.on_obstacles(walls, [0, 1], 1.0, outline_bound=0.03)
+    assert out.status is Status.UNREACHABLE, out.message
+    assert out.plan is not None
+    assert out.plan.feasible_sets == []
