@@ -7,6 +7,12 @@ robot at the latest ``ground_truth_pose``, at ``rate`` Hz of the node clock (so 
 stamped with the render time. Until a ground-truth pose arrives it renders the empty field
 (no robot) and reports NO_POSE on ``planner_status``; a ground-truth pose that is not finite
 or not in frame ``map`` is ignored and reported as INVALID_INPUT.
+
+Fault parameters (live; for the fault suite, :class:`hierplan.faults.FrameFaults` decides):
+``drop_rate`` (each frame lost with this probability, from a generator seeded with
+``fault_seed``), ``delay`` (s: every frame published this late, keeping its render stamp;
+at the first frame tick at or after it is due), ``freeze`` ("" off, "repeat": the image of the
+moment it froze, again with every new stamp, "silent": no frames).
 """
 
 from __future__ import annotations
@@ -29,6 +35,7 @@ from rclpy.parameter import Parameter
 from sensor_msgs.msg import Image
 
 from hierplan.errors import HierplanError
+from hierplan.faults import MAX_DELAY, FrameFaults
 from hierplan.ros.convert import pose_to_xytheta
 from hierplan.ros.node import StatusPublisher, run_node
 from hierplan.ros.qos import POSE, SENSOR
@@ -84,8 +91,32 @@ class SimCamera(Node):
             "marker_spacing", 0.08, ro("marker centre distance, m", **frange(0.005, 0.5))
         )
         self.declare_parameter("frame_id", "camera", ro("frame id of the images"))
+        self.declare_parameter(
+            "drop_rate",
+            0.0,
+            ParameterDescriptor(
+                description="fault: probability of losing each frame", **frange(0.0, 0.99)
+            ),
+        )
+        self.declare_parameter(
+            "delay",
+            0.0,
+            ParameterDescriptor(
+                description="fault: publish every frame this late, s (render stamp kept)",
+                **frange(0.0, MAX_DELAY),
+            ),
+        )
+        self.declare_parameter(
+            "freeze",
+            "",
+            ParameterDescriptor(
+                description="fault: '' off, 'repeat' the frozen image with new stamps, 'silent'"
+            ),
+        )
+        self.declare_parameter("fault_seed", 0, ro("seed of the frame-loss draws"))
 
         self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.add_post_set_parameters_callback(self._after_set_parameters)
         self._status = StatusPublisher(self)
         p = self.get_parameter
         world = load_world(p("world_file").value)
@@ -105,6 +136,9 @@ class SimCamera(Node):
         seed = p("seed").value
         self._rng = np.random.default_rng(None if seed < 0 else seed)
         self._frame_id = p("frame_id").value
+        self._faults: FrameFaults[Any, tuple[Any, ...]] = FrameFaults(
+            p("drop_rate").value, p("delay").value, p("freeze").value, p("fault_seed").value
+        )
         self._lock = threading.Lock()
         self._pose: tuple[float, float, float] | None = None
         self._pub = self.create_publisher(Image, "image_raw", SENSOR)
@@ -122,7 +156,23 @@ class SimCamera(Node):
         for prm in params:
             if prm.name in ("width", "height") and int(prm.value) < 16:
                 return SetParametersResult(successful=False, reason=f"{prm.name} must be >= 16")
+        new = {prm.name: prm.value for prm in params}
+        current = self._fault_settings()
+        why = FrameFaults.problem(*(new.get(k, v) for k, v in current.items()))
+        if why:
+            return SetParametersResult(successful=False, reason=why)
         return SetParametersResult(successful=True)
+
+    def _fault_settings(self) -> dict[str, Any]:
+        return {k: self.get_parameter(k).value for k in ("drop_rate", "delay", "freeze")}
+
+    def _after_set_parameters(self, params: list[Parameter]) -> None:
+        if hasattr(self, "_faults") and any(
+            prm.name in ("drop_rate", "delay", "freeze") for prm in params
+        ):
+            with self._lock:
+                self._faults.configure(*self._fault_settings().values())
+            self.get_logger().info(f"camera faults: {self._fault_settings()}")
 
     def _on_pose(self, msg: PoseStamped) -> None:
         x, y, th = pose_to_xytheta(msg)
@@ -142,16 +192,19 @@ class SimCamera(Node):
     def _tick(self) -> None:
         with self._lock:
             pose = self._pose
-        stamp = self.get_clock().now().to_msg()
+        now = self.get_clock().now()
         img = self._renderer.render(pose, self._rng)
-        enc, w, h, step, data = image_to_buffer(img)
-        msg = Image()
-        msg.header.stamp = stamp
-        msg.header.frame_id = self._frame_id
-        msg.height, msg.width, msg.encoding, msg.step = h, w, enc, step
-        msg.is_bigendian = 0
-        msg.data = array.array("B", data)
-        self._pub.publish(msg)
+        with self._lock:
+            self._faults.offer(now.nanoseconds * 1e-9, now.to_msg(), image_to_buffer(img))
+            due = self._faults.due(now.nanoseconds * 1e-9)
+        for stamp, (enc, w, h, step, data) in due:
+            msg = Image()
+            msg.header.stamp = stamp
+            msg.header.frame_id = self._frame_id
+            msg.height, msg.width, msg.encoding, msg.step = h, w, enc, step
+            msg.is_bigendian = 0
+            msg.data = array.array("B", data)
+            self._pub.publish(msg)
 
 
 def main(args: list[str] | None = None) -> None:
