@@ -369,6 +369,12 @@ class ProcessManager:
                     final.append(dataclasses.replace(ex, gave_up=reason))
         return final
 
+    def restart(self, name: str) -> None:
+        """Start node ``name`` again with its :class:`NodeSpec`, its log continued (a node the
+        caller stopped on purpose, e.g. the fault suite's emulator restart). Raises
+        ``KeyError`` for an unknown name and :class:`ProcessManagerError` when it cannot start."""
+        self._restart(name)
+
     def _restart(self, name: str) -> None:
         old = self.children[name]
         old.reader.join(timeout=2.0)
