@@ -23,7 +23,7 @@ import shapely
 from numpy.typing import ArrayLike, NDArray
 
 from hierplan.geometry.errors import PolygonError
-from hierplan.geometry.polygon import ConvexPolygon, signed_area
+from hierplan.geometry.polygon import ConvexPolygon, is_convex, signed_area
 
 __all__ = ["CONVEX_TOLERANCE", "SimplePolygon", "convex_pieces"]
 
@@ -170,6 +170,8 @@ class SimplePolygon:
             raise PolygonError(
                 "the polygon has zero area (collinear, repeated or self-intersecting vertices)"
             )
+        if is_convex(v):
+            return cls.from_convex(ConvexPolygon.from_vertices(v))  # as given, vertex order too
         v = _clean(v)
         if v.shape[0] < 3:
             raise PolygonError("the polygon has zero area (collinear or repeated vertices)")

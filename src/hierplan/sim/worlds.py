@@ -7,6 +7,9 @@ and puts the goal in the far corner. A world is kept only when :func:`reachable`
 for the disc of radius ``Robot().radius + SAFETY_MARGIN``; otherwise the generator draws again
 from the same seeded stream, so a seed always gives the same world.
 
+:func:`random_concave_world` mixes in L- and U-shaped obstacles (a U's notch is wide enough
+for the disc to drive in: a trap).
+
 :func:`reachable` is deliberately independent of the project's planners: it rasterises the
 free space with shapely and flood-fills it with scipy.
 """
@@ -26,7 +29,7 @@ from numpy.typing import NDArray
 from scipy import ndimage
 
 from hierplan.errors import HierplanError
-from hierplan.geometry import ConvexPolygon
+from hierplan.geometry import ConvexPolygon, SimplePolygon
 from hierplan.world import SAFETY_MARGIN, Robot, World, world_to_dict
 
 __all__ = [
@@ -37,6 +40,7 @@ __all__ = [
     "dump_world",
     "min_width",
     "planning_radius",
+    "random_concave_world",
     "random_field",
     "random_world",
     "random_world_name",
@@ -210,6 +214,105 @@ def random_world(n_obstacles: int, seed: int) -> World:
             obstacles=tuple(obstacles),
             name=random_world_name(n_obstacles, seed),
             obstacle_ids=tuple(range(len(obstacles))),
+        )
+        if not world.collisions() and reachable(world, radius):
+            return world
+    raise WorldGenerationError(
+        f"no reachable world with {n_obstacles} obstacles after {_MAX_ATTEMPTS} draws (seed {seed})"
+    )
+
+
+def _concave_shape(rng: np.random.Generator) -> FloatArray:
+    """Vertices of an L or a U centred on its bounding box at the origin (m), rotated at random.
+
+    Arms 6-12 cm thick; an L's legs 30-55 cm long; a U 40-60 cm wide, its notch at least
+    28 cm across (the planned disc is 22 cm) and 15-40 cm deep.
+    """
+    t = rng.uniform(0.06, 0.12)
+    if rng.random() < 0.5:
+        a, b = rng.uniform(0.3, 0.55, 2)
+        pts = np.array([[0, 0], [a, 0], [a, t], [t, t], [t, b], [0, b]])
+    else:
+        a = rng.uniform(max(0.4, 0.28 + 2 * t), 0.6)
+        b = t + rng.uniform(0.15, 0.4)
+        pts = np.array([[0, 0], [a, 0], [a, b], [a - t, b], [a - t, t], [t, t], [t, b], [0, b]])
+    pts = pts - 0.5 * (pts.min(axis=0) + pts.max(axis=0))
+    phi = rng.uniform(0.0, 2.0 * math.pi)
+    rot = np.array([[math.cos(phi), -math.sin(phi)], [math.sin(phi), math.cos(phi)]])
+    out: FloatArray = pts @ rot.T
+    return out
+
+
+def _place_concave(
+    rng: np.random.Generator,
+    field: tuple[float, float],
+    keep_clear: Sequence[tuple[float, float]],
+    clear_radius: float,
+    placed: list[shapely.Polygon],
+) -> SimplePolygon | None:
+    """One L or U placed uniformly in the field, or ``None`` when the draw does not fit."""
+    w, h = field
+    pts = np.round(_concave_shape(rng) + rng.uniform([0.0, 0.0], [w, h]), _DECIMALS)
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    if lo[0] < _MIN_GAP or lo[1] < _MIN_GAP or hi[0] > w - _MIN_GAP or hi[1] > h - _MIN_GAP:
+        return None
+    poly = shapely.Polygon(pts)
+    if any(poly.distance(shapely.Point(p)) < clear_radius for p in keep_clear):
+        return None
+    if any(poly.distance(q) < _MIN_GAP for q in placed):
+        return None
+    placed.append(poly)
+    return SimplePolygon.from_vertices(pts)
+
+
+def random_concave_world(n_obstacles: int, seed: int, concave_share: float = 0.5) -> World:
+    """A random world like :func:`random_world` (same field, start, goal and robot) whose
+    obstacles are, each with probability ``concave_share``, an L or a U (see
+    :func:`_concave_shape`), else a convex obstacle of :func:`random_world`'s kind; named
+    ``concave-{n}-s{seed}``. :func:`reachable` holds for :func:`planning_radius`.
+    Deterministic in ``(n_obstacles, seed, concave_share)``.
+
+    Raises:
+        WorldGenerationError: ``n_obstacles`` is negative, ``concave_share`` is not in
+            [0, 1], or no reachable world was drawn.
+    """
+    if n_obstacles < 0:
+        raise WorldGenerationError(f"n_obstacles must be >= 0, got {n_obstacles}")
+    if not 0.0 <= concave_share <= 1.0:
+        raise WorldGenerationError(f"concave_share must be in [0, 1], got {concave_share}")
+    robot = Robot()
+    radius = planning_radius(robot)
+    field = random_field(n_obstacles)
+    w, h = field
+    start_xy = (_CORNER, _CORNER)
+    goal = (round(w - _CORNER, _DECIMALS), round(h - _CORNER, _DECIMALS))
+    rng = np.random.default_rng([n_obstacles, abs(seed), int(seed < 0), 1])
+    theta = round(float(rng.uniform(-math.pi, math.pi)), _DECIMALS)
+    ends = (start_xy, goal)
+    for _ in range(_MAX_ATTEMPTS):
+        placed: list[shapely.Polygon] = []
+        outlines: list[SimplePolygon] = []
+        tries = 0
+        while len(outlines) < n_obstacles and tries < 500 * n_obstacles:
+            tries += 1
+            if rng.random() < concave_share:
+                ob = _place_concave(rng, field, ends, radius + _ENDPOINT_ROOM, placed)
+            else:
+                convex = _obstacle(rng, field, ends, radius + _ENDPOINT_ROOM, placed)
+                ob = None if convex is None else SimplePolygon.from_convex(convex)
+            if ob is not None:
+                outlines.append(ob)
+        if len(outlines) < n_obstacles:
+            continue
+        world = World(
+            field_size=field,
+            robot=robot,
+            start=(start_xy[0], start_xy[1], theta),
+            goal=goal,
+            obstacles=tuple(p for o in outlines for p in o.pieces),
+            name=f"concave-{n_obstacles}-s{seed}",
+            obstacle_ids=tuple(i for i, o in enumerate(outlines) for _ in o.pieces),
+            outline_polygons=tuple(outlines),
         )
         if not world.collisions() and reachable(world, radius):
             return world

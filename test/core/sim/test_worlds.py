@@ -9,12 +9,14 @@ import numpy as np
 import pytest
 import shapely
 from hypothesis import example, given, settings
+from hypothesis import strategies as st
 
 from hierplan.geometry import ConvexPolygon
 from hierplan.sim.worlds import (
     WorldGenerationError,
     dump_world,
     planning_radius,
+    random_concave_world,
     random_world,
     random_worlds,
     reachable,
@@ -145,3 +147,36 @@ def test_dump_world_reads_back_identical(tmp_path: Path) -> None:
     assert back.name == "random-12-s3"
     assert reachable(back, planning_radius())
     assert [p.name for p in path.parent.iterdir()] == ["w.yaml"]  # no temporary file left
+
+
+@settings(max_examples=15, deadline=None)
+@given(n=st.integers(min_value=1, max_value=8), seed=seeds)
+@example(n=6, seed=0)
+def test_random_concave_world_is_valid_reachable_and_reads_back(n: int, seed: int) -> None:
+    import tempfile
+
+    world = random_concave_world(n, seed)
+    assert world.name == f"concave-{n}-s{seed}"
+    assert len(world.outlines) == n
+    assert world.collisions() == []
+    assert reachable(world, planning_radius(world.robot))
+    shapes = [shapely.Polygon(o.vertices) for o in world.outlines]
+    assert all(s.is_valid for s in shapes)
+    for i, a in enumerate(shapes):
+        assert all(a.distance(b) > 0 for b in shapes[i + 1 :])
+    with tempfile.TemporaryDirectory() as d:
+        back = load_world(dump_world(world, Path(d) / "w.yaml"))
+    assert back.outline_ids == world.outline_ids
+    assert [len(o.pieces) for o in back.outlines] == [len(o.pieces) for o in world.outlines]
+
+
+def test_random_concave_worlds_hold_ls_and_us() -> None:
+    worlds = [random_concave_world(6, s) for s in range(4)]
+    concave = [o for w in worlds for o in w.outlines if not o.convex]
+    assert concave
+    assert {len(o.vertices) for o in concave} == {6, 8}  # both Ls and Us
+    assert random_concave_world(6, 1).outlines[0].vertices.tolist() == (
+        worlds[1].outlines[0].vertices.tolist()
+    )
+    with pytest.raises(WorldGenerationError, match="concave_share"):
+        random_concave_world(6, 0, concave_share=1.5)
