@@ -39,6 +39,7 @@ from rcl_interfaces.msg import (
 from rclpy.node import Node
 
 from hierplan.errors import HierplanError
+from hierplan.faults import single_source_problem
 from hierplan.ros.convert import (
     msg_to_polygon,
     pose_to_xytheta,
@@ -63,6 +64,13 @@ from hierplan.world import Robot
 from hierplan_msgs.msg import BSplineTrajectory, FeasibleSetArray, PlannerStatus, WheelSpeeds
 
 _F = FollowerConfig()
+#: The FeasibleSetArray status values the message defines.
+_PLAN_STATUSES = (
+    FeasibleSetArray.STATUS_OK,
+    FeasibleSetArray.STATUS_UNREACHABLE,
+    FeasibleSetArray.STATUS_INVALID_INPUT,
+    FeasibleSetArray.STATUS_NO_PLAN,
+)
 _RANGES: dict[str, tuple[float, float, float, str]] = {
     # name: (default, min, max, description)
     "horizon": (4.0, 0.5, 20.0, "OCP horizon T, s (paper: 4 known map, 5 unknown)"),
@@ -229,6 +237,18 @@ class RhcPlannerNode(Node):
             if follower is None:
                 self._pending_plan = msg  # taken once the solvers are built
                 return
+        # A plan comes from one global planner: while a second publisher is matched, every
+        # plan is refused and the last valid one followed (a stranger's plan, wrong or
+        # "no path", cannot replace it).
+        stranger = single_source_problem(
+            "feasible_sets", self.count_publishers("feasible_sets"), "global planner"
+        )
+        if stranger:
+            self._publish(follower.reject("feasible_sets", stranger))
+            return
+        if msg.status not in _PLAN_STATUSES:
+            self._publish(follower.reject("feasible_sets", f"undefined status {msg.status}"))
+            return
         refused = follower.screen_plan(
             msg.header.frame_id,
             len(msg.sets),

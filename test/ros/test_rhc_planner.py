@@ -286,3 +286,52 @@ def test_stuck_facing_a_set_edge_it_reports_asks_for_a_plan_and_pivots_in_bounds
         assert 0.0 <= w.right <= MAX + 1e-12
     # The pivot's commands were only ever (pivot speed, 0) or a stop.
     assert all((w.left, w.right) in ((0.05, 0.0), (0.0, 0.0)) for w in wheels)
+
+
+def test_a_second_feasible_sets_publisher_cannot_replace_the_plan_being_followed(
+    graph: Graph, probe: Probe
+) -> None:
+    """A stranger's "no path" plan (or any plan) while the global planner's is matched is
+    refused as INVALID_INPUT naming the two publishers; the robot keeps driving on the plan it
+    had; an undefined plan status is refused too."""
+    from geometry_msgs.msg import PoseStamped
+
+    from hierplan_msgs.msg import FeasibleSetArray, PlannerStatus, WheelSpeeds
+
+    _start(graph, probe)
+    planner = probe.node.create_publisher(FeasibleSetArray, "feasible_sets", LATCHED)
+    pose_pub = probe.node.create_publisher(PoseStamped, "robot_pose", POSE)
+    wheels = probe.subscribe("wheel_speeds", WheelSpeeds, COMMAND)
+    status = probe.subscribe("planner_status", PlannerStatus, STATUS)
+    planner.publish(_plan_msg(probe))
+    probe.node.create_timer(
+        0.05,
+        lambda: pose_pub.publish(
+            pose_stamped(0.3, 0.3, 0.0, probe.node.get_clock().now().to_msg())
+        ),
+    )
+    probe.spin_until(lambda: any(w.left > 0 or w.right > 0 for w in wheels), 60.0, "motion")
+    bad = _plan_msg(probe)
+    bad.status = 77
+    planner.publish(bad)
+    probe.spin_until(
+        lambda: any("undefined status 77" in s.message for s in status), 10.0, "the refusal"
+    )
+    stranger = probe.node.create_publisher(FeasibleSetArray, "feasible_sets", LATCHED)
+    probe.spin_until(
+        lambda: probe.node.count_publishers("/feasible_sets") == 2, 10.0, "two publishers"
+    )
+    stranger.publish(_plan_msg(probe, status=FeasibleSetArray.STATUS_UNREACHABLE))
+    probe.spin_until(
+        lambda: any(
+            s.code == PlannerStatus.INVALID_INPUT
+            and "2 publishers on feasible_sets, one global planner allowed" in s.message
+            for s in status
+        ),
+        10.0,
+        "INVALID_INPUT naming the two publishers",
+    )
+    n = len(wheels)
+    probe.spin_until(lambda: len(wheels) >= n + 25, 10.0, "25 more commands")
+    assert any(w.left > 0 or w.right > 0 for w in wheels[n:]), "the plan was dropped"
+    assert not any(s.code == PlannerStatus.NO_PLAN for s in status[-5:])
