@@ -12,7 +12,9 @@ other node runs with ``use_sim_time:=true``.
 
 from __future__ import annotations
 
+import dataclasses
 import math
+import os
 import socket
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -24,6 +26,7 @@ from hierplan.runtime.procman import NodeSpec, ros_node_spec
 from hierplan.world import BUNDLED_WORLDS, SAFETY_MARGIN, World, WorldError, load_world
 
 __all__ = [
+    "DDS_PROFILE",
     "DEFAULT_GRID",
     "NODE_PACKAGES",
     "STOP_GROUPS",
@@ -53,6 +56,15 @@ STOP_GROUPS: dict[str, int] = {
     "terk_bridge": 1,
     "qwerk_emulator": 2,
 }
+
+
+#: The Fast DDS participant profile every node of the graph loads (unless the user's environment
+#: names one in ``FASTRTPS_DEFAULT_PROFILES_FILE``): a 5 s lease announced every 1 s, so a node
+#: killed with SIGKILL is forgotten with its publishers within about 5 s, not Fast DDS's default
+#: 20 s; until then one-publisher rules (the bridge's one commander, the rhc_planner's one
+#: global planner) count the dead process's publisher and refuse a restarted one.
+DDS_PROFILE = Path(__file__).with_name("fastdds_graph.xml")
+DDS_PROFILE_VAR = "FASTRTPS_DEFAULT_PROFILES_FILE"
 
 
 def free_port(host: str = "127.0.0.1") -> int:
@@ -207,7 +219,8 @@ def scenario_graph(cfg: GraphConfig, root: Path | None = None) -> list[NodeSpec]
             # The emulator owns simulated time and publishes /clock; it keeps wall time itself.
             p["use_sim_time"] = True
         p.update(cfg.params.get(name, {}))
-        specs.append(
-            ros_node_spec(name, package, executable, p, stop_group=STOP_GROUPS[name], root=root)
-        )
+        spec = ros_node_spec(name, package, executable, p, stop_group=STOP_GROUPS[name], root=root)
+        if DDS_PROFILE_VAR not in os.environ:
+            spec = dataclasses.replace(spec, env={DDS_PROFILE_VAR: str(DDS_PROFILE)})
+        specs.append(spec)
     return specs

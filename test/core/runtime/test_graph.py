@@ -163,3 +163,25 @@ def test_parse_params() -> None:
 def test_up_rejects_params_of_unknown_nodes(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["up", "-p", "rviz.x=1"]) == 2
     assert "unknown node(s): rviz" in capsys.readouterr().err
+
+
+def test_every_node_loads_the_short_lease_dds_profile_unless_the_user_names_one(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import xml.etree.ElementTree as ET
+
+    from hierplan.runtime.graph import DDS_PROFILE
+
+    monkeypatch.delenv("FASTRTPS_DEFAULT_PROFILES_FILE", raising=False)
+    specs = scenario_graph(GraphConfig(ice_port=12345), root=tmp_path)
+    assert {s.env["FASTRTPS_DEFAULT_PROFILES_FILE"] for s in specs} == {str(DDS_PROFILE)}
+    ns = {"f": "http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles"}
+    part = ET.parse(DDS_PROFILE).getroot().find("f:participant", ns)
+    assert part is not None
+    assert part.get("is_default_profile") == "true"
+    lease = part.find("f:rtps/f:builtin/f:discovery_config/f:leaseDuration/f:sec", ns)
+    assert lease is not None
+    assert lease.text == "5"
+    monkeypatch.setenv("FASTRTPS_DEFAULT_PROFILES_FILE", str(tmp_path / "mine.xml"))
+    specs = scenario_graph(GraphConfig(ice_port=12345), root=tmp_path)
+    assert all("FASTRTPS_DEFAULT_PROFILES_FILE" not in s.env for s in specs)
