@@ -11,7 +11,8 @@ in which the robot is found, and with it ``robot_pose_cov`` (PoseWithCovarianceS
 pose and stamp, QoS POSE): the 6 x 6 covariance over (x, y, z, roll, pitch, yaw), the x, y, yaw
 block measured (:meth:`RobotPose.covariance_6x6`), z, roll and pitch given a large variance
 (unobserved); ``obstacles`` (hierplan_msgs/ObstacleArray, LATCHED, ids stable
-across frames) whenever the obstacle set changes by more than ``obstacle_tolerance`` and every
+across frames; a non-convex obstacle as convex pieces sharing its id; ``outline_bound`` the
+detector's bound, m, by which consumers grow the obstacles) whenever the obstacle set changes by more than ``obstacle_tolerance`` and every
 ``obstacle_period`` seconds; ``planner_status``: OK, NO_POSE (robot not in view, why),
 INVALID_INPUT (bad encoding, wrong size, unreadable frame, bad calibration) or STALE_INPUT (no
 frame for ``stale_timeout`` s). No pose is published for a frame without a valid robot.
@@ -271,6 +272,7 @@ class LocaliserNode(Node):
             msg.header.stamp = stamp
             msg.header.frame_id = "map"
             msg.obstacles = [polygon_to_msg(t.polygon, t.id) for t in out.obstacles]
+            msg.outline_bound = ex.outline_bound
             self._obs_pub.publish(msg)
         self._status.set(status_code(out.status), out.message)
 

@@ -55,6 +55,8 @@ def test_closed_loop_pose_and_obstacles(graph: Graph, probe: Probe) -> None:
         assert min(math.dist(c, truth.centroid) for c in centroids) < 0.03
     ids = sorted(o.id for o in first.obstacles)
     assert ids == list(range(len(world.obstacles)))
+    # The detector's bound, m: 0.25 px at the field's largest pixel (1.17 cm) here.
+    assert 0.001 < first.outline_bound < 0.01
 
     gt = probe.node.create_publisher(PoseStamped, "ground_truth_pose", POSE)
     target = (1.0, 0.5, 0.6)

@@ -8,8 +8,10 @@ the node and the lockstep simulator (:mod:`hierplan.sim`) drive the same object:
   obstacle is published once the tracker confirmed it (seen in ``confirm`` of its last
   ``window`` detections, :class:`~hierplan.vision.obstacles.ObstacleTracker`), so the first
   list goes out after ``confirm`` detections and a one-frame speck never does;
-- the obstacle list (ids stable across frames) is published when it changed (ids, or a vertex
-  moved by more than ``obstacle_tolerance``) and at least every ``obstacle_period`` seconds;
+- the obstacle list (ids stable across frames; the convex pieces of a non-convex obstacle
+  share its id) is published when it changed (ids or pieces, or a vertex moved by more than
+  ``obstacle_tolerance``) and at least every ``obstacle_period`` seconds, with the
+  detector's ``outline_bound`` (:attr:`LocaliserExecutive.outline_bound`);
 - a frame without the robot gives no pose (NO_POSE naming why); a malformed frame gives
   INVALID_INPUT and changes nothing.
 
@@ -94,13 +96,25 @@ class LocaliserExecutive:
         except ImageError as exc:
             return FrameOutput(None, None, Status.INVALID_INPUT, f"image: {exc}")
         self._frames += 1
-        obstacles = self._update(list(result.obstacles), now) if want_obstacles else None
+        obstacles = (
+            self._update(list(result.obstacles), list(result.groups), now)
+            if want_obstacles
+            else None
+        )
         if result.robot is None:
             return FrameOutput(None, obstacles, Status.NO_POSE, f"robot not found: {result.reason}")
         return FrameOutput(result.robot, obstacles, Status.OK, "localising")
 
-    def _update(self, polygons: list[Any], now: float) -> list[TrackedObstacle] | None:
-        tracked = self._tracker.update(polygons)
+    @property
+    def outline_bound(self) -> float:
+        """How far (m) a real obstacle may reach beyond its published pieces (the obstacle
+        detector's ``outline_bound``); consumers grow the obstacles by it."""
+        return float(self.localiser.obstacles.outline_bound)
+
+    def _update(
+        self, polygons: list[Any], groups: list[int], now: float
+    ) -> list[TrackedObstacle] | None:
+        tracked = self._tracker.update(polygons, groups)
         if not self._tracker.primed:
             return None  # an obstacle needs ``confirm`` frames: no list is complete yet
         last = self._published

@@ -25,20 +25,25 @@ ImageU8 = NDArray[np.uint8]
 @dataclass(frozen=True)
 class Localisation:
     """The result of one frame: the robot (``None`` when not found; ``reason`` says why) and
-    the obstacles as convex polygons in ``map``."""
+    the obstacles as convex polygons in ``map``; ``groups[k]`` is the obstacle that
+    ``obstacles[k]`` is a piece of (the pieces of a non-convex obstacle share it; empty: one
+    piece per obstacle)."""
 
     robot: RobotPose | None
     obstacles: tuple[ConvexPolygon, ...]
     reason: str = ""
+    groups: tuple[int, ...] = ()
 
     def to_json(self) -> dict[str, Any]:
-        """``{"robot": {"x", "y", "theta"} or None, "obstacles": [[[x, y], ...], ...]}``."""
+        """``{"robot": {"x", "y", "theta"} or None, "obstacles": [[[x, y], ...], ...],
+        "groups": [obstacle of each piece]}``."""
         robot = None
         if self.robot is not None:
             robot = {"x": self.robot.x, "y": self.robot.y, "theta": self.robot.theta}
         return {
             "robot": robot,
             "obstacles": [[[float(x), float(y)] for x, y in p.vertices] for p in self.obstacles],
+            "groups": list(self.groups or range(len(self.obstacles))),
         }
 
 
@@ -144,10 +149,13 @@ class Localiser:
         ch = self._split(img)
         pose = self._locate(img, ch)
         obs: tuple[ConvexPolygon, ...] = ()
+        groups: tuple[int, ...] = ()
         if with_obstacles:
             centre = None
             if pose is not None:
                 f, r = pose.front_px, pose.rear_px
                 centre = ((f[0] + r[0]) / 2.0, (f[1] + r[1]) / 2.0)
-            obs = tuple(self.obstacles.detect(img, ch, centre))
-        return Localisation(pose, obs, self.robot.reason if pose is None else "")
+            found = self.obstacles.detect_obstacles(img, ch, centre)
+            obs = tuple(p for pieces in found for p in pieces)
+            groups = tuple(g for g, pieces in enumerate(found) for _ in pieces)
+        return Localisation(pose, obs, self.robot.reason if pose is None else "", groups)

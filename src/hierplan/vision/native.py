@@ -131,10 +131,10 @@ def hulls_to_polygons(
     outlines: list[NDArray[np.float64]],
     offset_px: float,
     h: NDArray[np.float64],
-) -> list[tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], float]]:
-    """(vertices, A, b, area) in ``map`` of each non-degenerate hull in ``outlines`` (n x 2
-    float64 sub-pixel loops), in input order: the kernel's version of ``_offset_convex`` + the
-    homography ``h`` (pixel -> world) + ``_to_polygon``."""
+) -> list[tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], float, int]]:
+    """(vertices, A, b, area, index into ``outlines``) in ``map`` of each non-degenerate
+    hull in ``outlines`` (n x 2 float64 sub-pixel loops), in input order: the kernel's
+    version of ``_offset_convex`` + the homography ``h`` (pixel -> world) + ``_to_polygon``."""
     counts = np.array([len(o) for o in outlines], dtype=np.int32)
     pts = np.ascontiguousarray(np.concatenate(outlines), dtype=np.float64)
     total = len(pts)
@@ -159,9 +159,11 @@ def hulls_to_polygons(
     )
     out = []
     start = 0
-    for c, m, ar in zip(counts.tolist(), n_out.tolist(), area.tolist(), strict=True):
+    for k, (c, m, ar) in enumerate(
+        zip(counts.tolist(), n_out.tolist(), area.tolist(), strict=True)
+    ):
         if m:
-            out.append((xy[start : start + m], a[start : start + m], b[start : start + m], ar))
+            out.append((xy[start : start + m], a[start : start + m], b[start : start + m], ar, k))
         start += c
     return out
 

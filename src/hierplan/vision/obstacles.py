@@ -1,5 +1,5 @@
-"""Obstacle detection (near-black regions -> convex polygons in ``map`` that contain them) and
-id tracking with persistence.
+"""Obstacle detection (near-black regions -> convex pieces in ``map`` whose union contains
+each region's obstacle up to a stated bound) and id tracking with persistence.
 
 Brightness is the max of B, G, R; the local floor brightness is a dilated (max-filtered)
 low-resolution copy of the image, so every level below is relative to the floor and
@@ -18,10 +18,19 @@ at the seed level; without a pose its top alone never holds two seed pixels, but
 obstacle it touches. There is no area threshold: a region of any size
 is reported, and specks of noise are left to :class:`ObstacleTracker` (persistence).
 
-Each region's outline is the convex hull of its sub-pixel boundary at the edge level
-(between each dark pixel and each light 4-neighbour, where the linearly interpolated
-brightness crosses the level), simplified by at most ``simplify_px`` and grown by a stated
-bound (:class:`ObstacleDetector`), then mapped to the floor through the calibration.
+Each region's outline comes from the sub-pixel points where the brightness crosses the
+region's *mid level*, half-way between the local floor and the region's darkest (3 x 3 mean)
+brightness: for a straight edge blurred by any symmetric blur that is the edge itself, and
+for a region narrower than the blur (whose darkest is lighter) it lies outside the edge. The
+points, ordered along the region's boundary, become a polygon of fitted lines
+(:func:`hierplan.vision.outline.refine_loop`: corners restored where the lines meet, a
+blurred wedge's tip where its edges meet, each line pushed out by its own uncertainty); the
+blur sigma it needs is measured in each frame from the edges. A polygon with no pocket deeper
+than ``convex_tol_px`` is published as its hull; a non-convex one (an L, a U, touching
+obstacles merged in the image) as convex pieces whose union it is. A region whose mid-level
+points span less than ``small_px`` across (or whose polygon is not simple) is outlined by
+the hull of its edge points and boundary pixels, pushed out by ``coarse_push_px``. Pieces
+are mapped to the floor through the calibration.
 """
 
 from __future__ import annotations
@@ -34,15 +43,19 @@ from typing import Any
 import cv2
 import numpy as np
 from numpy.typing import NDArray
+from shapely.geometry import Polygon
 
 from hierplan.geometry import ConvexPolygon
 from hierplan.vision import native as _native
 from hierplan.vision.calibration import Calibration
 from hierplan.vision.errors import VisionError
+from hierplan.vision.outline import blur_from_step, convex_pieces, refine_loop, signed_area
 
 __all__ = ["ObstacleDetector", "ObstacleTracker", "TrackedObstacle", "polygons_differ"]
 
 FloatArray = NDArray[np.float64]
+#: Head-on edge crossings needed to measure the blur in a frame.
+_MIN_BLUR_SAMPLES = 20
 #: The robot's position error (m) allowed for when its top is masked out.
 _POSE_ERROR = 0.01
 ImageU8 = NDArray[np.uint8]
@@ -77,6 +90,23 @@ def _offset_convex(pts: Sequence[Sequence[float]], d: float) -> list[tuple[float
         k = d / max(1.0 + px * cx + py * cy, 0.3)  # cap the mitre of very sharp corners
         out.append((pts[i][0] + k * (px + cx), pts[i][1] + k * (py + cy)))
         px, py = cx, cy
+    return out
+
+
+def _order_along(chain: FloatArray, points: FloatArray) -> FloatArray | None:
+    """``points`` within 2 px of the closed pixel ``chain`` (L x 2, in order), sorted by
+    where along the chain they lie; ``None`` if fewer than six are."""
+    d2 = ((points[:, None, :] - chain[None, :, :]) ** 2).sum(axis=2)
+    near = np.argmin(d2, axis=1)
+    ok = d2[np.arange(len(points)), near] <= 4.0
+    if int(ok.sum()) < 6:
+        return None
+    pts, near = points[ok], near[ok]
+    tangent = np.roll(chain, -1, axis=0) - np.roll(chain, 1, axis=0)
+    tangent /= np.maximum(np.hypot(*tangent.T), 1e-9)[:, None]
+    along = ((pts - chain[near]) * tangent[near]).sum(axis=1)
+    key = near + 0.5 * np.clip(along, -0.99, 0.99)
+    out: FloatArray = pts[np.argsort(key, kind="stable")]
     return out
 
 
@@ -128,30 +158,25 @@ def _to_polygon(world: list[tuple[float, float]]) -> tuple[ConvexPolygon, float]
 
 
 class ObstacleDetector:
-    """Finds near-black convex obstacles in BGR frames taken through ``calibration`` and
-    returns outlines that contain them (see the module docstring for the classification).
+    """Finds near-black obstacles in BGR frames taken through ``calibration`` and returns
+    outlines (convex pieces per obstacle) that contain them up to ``outline_bound`` (see the
+    module docstring for the classification and the outlines).
 
-    The bound: every hull is grown (mitred corners) by
-    ``outline_bound_px = blur_px + simplify_px + localisation_margin / (m/px)`` pixels:
-    ``blur_px`` (0.4 px) covers what blur hides at the edge level (the rounded-off corners
-    and tips), ``simplify_px`` what the simplification may cut, ``localisation_margin`` (m,
-    default 0) any further allowance, e.g. for the calibration's error. ``outline_bound`` is
-    the growth in metres where a pixel is largest on the floor (``metres_per_px[0]``, from
-    :meth:`Calibration.jacobian_pixel_to_world` over the field): with the edge level's own
-    offset (0.3 px unblurred, up to about 0.9 px at blur 1.0) it is what a published outline
-    may add to the obstacle, about 1.5 px in all.
+    The bound: ``outline_bound`` (m) is how far a real obstacle may still reach beyond its
+    published pieces: ``residual_px`` (what the edge model may miss: blur at sharp tips,
+    the floor estimate) at the field's largest pixel (``metres_per_px[0]``, from
+    :meth:`Calibration.jacobian_pixel_to_world`) plus ``localisation_margin`` (m, e.g. for
+    the calibration's error). Consumers grow the pieces by it. Each fitted edge is already
+    pushed out by three times its fit's prediction error plus ``grow_px``.
 
-    What is guaranteed, measured on the project's renderer (bench/bench_vision.py;
-    test/core/vision/test_obstacles.py): for blur up to 1.0 px (Gaussian sigma), noise up to
-    4 grey levels, lighting gradients up to +-20 % and perspective up to 0.1, for a convex
-    obstacle at least 3 px wide whose smallest interior angle is at least 40 degrees (30
-    degrees at 1.17 cm/px) no vertex lies outside its outline, except where the obstacle
-    touches the robot (its corners there are judged at the seed level: up to 5 mm out); at
-    2.4 cm/px a vertex of 30-40 degrees lies at most 1 cm outside; sharper tips may lie
-    farther out (a tip narrower than a pixel is lost to blur beyond what the bound
-    restores). A region
-    narrower than 3 px is still reported when two of its pixels reach the seed level (a
-    4 x 2 cm triangle at 1.17 cm/px is, and contained).
+    What is measured on the project's renderer (bench/bench_vision.py; the guarantees
+    tested in test/core/vision/test_obstacles.py), for blur 0.7-1.0 px, noise 2-4 grey
+    levels, lighting gradients of +-20 % and perspective up to 0.1: at 1.17 cm/px no vertex
+    of a triangle whose smallest angle is >= 40 degrees lies outside its outline grown by
+    the bound, one of 30 degrees at most 1 cm; at 2.4 cm/px (obstacles of 4-10 px) corners
+    of small obstacles may lie up to 2 cm out. A region narrower than 3 px is still
+    reported when two of its pixels reach the seed level (a 4 x 2 cm triangle at 1.17 cm/px
+    is, and contained up to the bound).
 
     ``reuse``: in a stream, :meth:`detect` returns the previous outlines again when the dark
     mask has not changed since the frame they were measured on: no 2 x 2-pixel block of the
@@ -160,7 +185,7 @@ class ObstacleDetector:
     blocks). The mask itself is computed from every frame. ``reused`` and ``measured`` count
     the two outcomes.
 
-    ``native``: map the hulls to polygons with the C kernel of :mod:`hierplan.vision.native`
+    ``native``: map the pieces to polygons with the C kernel of :mod:`hierplan.vision.native`
     (``None``: when it can be built and loaded; ``True``: required; ``False``: plain Python,
     the reference). Both give the same polygons (to rounding).
 
@@ -173,10 +198,12 @@ class ObstacleDetector:
         calibration: Calibration,
         dark_ratio: float = 0.62,
         edge_ratio: float = 0.8,
-        blur_px: float = 0.4,
+        blur_px: float = 1.0,
         robot_radius: float = 0.09,
         localisation_margin: float = 0.0,
-        simplify_px: float = 0.2,
+        simplify_px: float = 0.35,
+        grow_px: float = 0.0,
+        residual_px: float = 0.25,
         floor_cell: int = 8,
         reuse: bool = False,
         native: bool | None = None,
@@ -191,6 +218,8 @@ class ObstacleDetector:
             ("blur_px", blur_px),
             ("localisation_margin", localisation_margin),
             ("simplify_px", simplify_px),
+            ("grow_px", grow_px),
+            ("residual_px", residual_px),
         ):
             if not (math.isfinite(val) and val >= 0):
                 raise VisionError(f"{name} must be finite and >= 0, got {val}")
@@ -203,6 +232,19 @@ class ObstacleDetector:
         self.blur_px = float(blur_px)
         self.localisation_margin = float(localisation_margin)
         self.simplify_px = float(simplify_px)
+        self.grow_px = float(grow_px)
+        self.residual_px = float(residual_px)
+        #: How far (px) the coarse line of an edge without enough edge points is pushed out.
+        self.coarse_push_px = 1.0
+        #: Regions whose edge points span less than this (px) across are outlined by their
+        #: pushed-out hull.
+        self.small_px = 3.0
+        #: The blur sigma (px) measured on the last frame whose outlines were measured
+        #: (``None``: too few edges; ``blur_px`` stood in).
+        self.blur_measured: float | None = None
+        self._blur = self.blur_px
+        #: A polygon whose pockets are all shallower than this (px) is published as its hull.
+        self.convex_tol_px = 0.4
         self.floor_cell = int(floor_cell)
         self.reuse = bool(reuse)
         self.reused = 0
@@ -220,12 +262,11 @@ class ObstacleDetector:
         )
         #: Largest and smallest floor length of one pixel step over the field (m/px).
         self.metres_per_px = (float(sv.max()), float(sv.min()))
-        #: Outward growth of every hull (px): blur, simplification and localisation terms.
-        self.outline_bound_px = (
-            self.blur_px + self.simplify_px + self.localisation_margin / self.metres_per_px[1]
-        )
-        #: The growth on the floor (m) where a pixel is largest.
-        self.outline_bound = self.outline_bound_px * self.metres_per_px[0]
+        #: What a published outline may miss of its obstacle, px (``residual_px``).
+        self.outline_bound_px = self.residual_px
+        #: The bound on the floor (m): ``residual_px`` where a pixel is largest, plus the
+        #: ``localisation_margin``; consumers grow the outlines by it.
+        self.outline_bound = self.residual_px * self.metres_per_px[0] + self.localisation_margin
         # The robot's top plus its blur (2 px), at the field's finest pixel.
         self._robot_px = self.robot_radius / self.metres_per_px[1] + 2.0
         self._robot_in_px = max(self.robot_radius - _POSE_ERROR, 0.0) / self.metres_per_px[0]
@@ -258,7 +299,7 @@ class ObstacleDetector:
         self._pairs = np.empty((h - 1, w), np.uint8)
         self._blocks = np.empty((h - 1, w - 1), np.uint8)
         self._ref_mask: ImageU8 | None = None
-        self._ref_polygons: list[ConvexPolygon] = []
+        self._ref_groups: list[tuple[ConvexPolygon, ...]] = []
 
     def _edge_mask(
         self, image: ImageU8, channels: Channels | None, robot_px: tuple[float, float] | None
@@ -346,68 +387,140 @@ class ObstacleDetector:
         blocks = cv2.bitwise_and(pairs[:, :-1], pairs[:, 1:], dst=self._blocks)  # ... and right
         return not cv2.hasNonZero(blocks)
 
-    def _outlines(self, mask: ImageU8) -> list[FloatArray]:
-        """The convex hull (px, n x 2 float64) of every dark region's sub-pixel boundary,
-        simplified; valid only right after :meth:`mask` of the same frame."""
+    def _edge_points(self, mask: ImageU8) -> tuple[FloatArray, NDArray[np.int32]]:
+        """The sub-pixel points (px, m x 2) where the brightness crosses each region's mid
+        level, half-way between the local floor and the region's darkest (3 x 3 mean)
+        brightness, between 4-neighbours of which at least one is in ``mask``; and the
+        region label of each point. Valid only right after :meth:`mask` of the same frame."""
         labels = self._labels
-        if self._count <= 1 or not cv2.hasNonZero(mask):
-            return []
         v = self._v.astype(np.float32)
-        thr = self._thr.astype(np.float32)
+        floor = cv2.resize(
+            self._floor.astype(np.float32),
+            self.calibration.image_size,
+            interpolation=cv2.INTER_LINEAR,
+        )
+        mean3 = cv2.blur(self._v, (3, 3))
+        darkest = np.full(self._count, 255.0, np.float32)
+        inside = labels > 0
+        np.minimum.at(darkest, labels[inside], mean3[inside].astype(np.float32))
         dark = mask > 0
+        h, w = dark.shape
         xs: list[FloatArray] = []
         ys: list[FloatArray] = []
         ls: list[NDArray[np.int32]] = []
+        steps: list[FloatArray] = []
         for axis in (1, 0):
             a = (slice(None), slice(None, -1)) if axis == 1 else (slice(None, -1), slice(None))
             c = (slice(None), slice(1, None)) if axis == 1 else (slice(1, None), slice(None))
-            r, q = np.nonzero(dark[a] != dark[c])  # row, column of the first pixel of a pair
+            r, q = np.nonzero(dark[a] | dark[c])
             r2, q2 = (r, q + 1) if axis == 1 else (r + 1, q)
-            v0, v1 = v[r, q], v[r2, q2]
-            den = v1 - v0
-            # Where the level is crossed between the two centres; a region cut by the field's
-            # edge (both pixels dark) keeps the outer pixel's centre.
-            t = np.where(den != 0, (thr[r, q] - v0) / np.where(den != 0, den, 1), 1.0)
-            inner_first = dark[r, q]
-            t = np.clip(t, 0.0, 1.0)
-            t = np.where(inner_first & (den <= 0), 1.0, t)
-            t = np.where(~inner_first & (den >= 0), 0.0, t)
+            lab = np.maximum(labels[r, q], labels[r2, q2])
+            level = 0.25 * (floor[r, q] + floor[r2, q2]) + 0.5 * darkest[lab]
+            v0, v1 = v[r, q] - level, v[r2, q2] - level
+            cut = (v0 * v1 < 0) | ((v0 == 0) & (v1 != 0))
+            t = v0[cut] / (v0[cut] - v1[cut])
+            r, q, lab = r[cut], q[cut], lab[cut]
+            r2, q2 = r2[cut], q2[cut]
+            # The blur: from the step across pairs that cross an edge nearly head-on (the
+            # brightness across the pair's direction changes by under a quarter as much).
+            inner = (r >= 1) & (q >= 1) & (r2 < h - 1) & (q2 < w - 1)
+            ri, qi, r2i, q2i = r[inner], q[inner], r2[inner], q2[inner]
+            if axis == 1:
+                across = v[ri + 1, qi] + v[r2i + 1, q2i] - v[ri - 1, qi] - v[r2i - 1, q2i]
+            else:
+                across = v[ri, qi + 1] + v[r2i, q2i + 1] - v[ri, qi - 1] - v[r2i, q2i - 1]
+            step = np.abs(v[r2i, q2i] - v[ri, qi])
+            contrast = 0.5 * (floor[ri, qi] + floor[r2i, q2i]) - darkest[lab[inner]]
+            head_on = (np.abs(across) < step) & (contrast > 20.0)
+            steps.append(step[head_on] / contrast[head_on])
             if axis == 1:
                 xs.append((q + t).astype(np.float64))
                 ys.append(r.astype(np.float64))
             else:
                 xs.append(q.astype(np.float64))
                 ys.append((r + t).astype(np.float64))
-            ls.append(np.where(inner_first, labels[r, q], labels[r2, q2]))
-        lab = np.concatenate(ls)
-        pts = np.column_stack([np.concatenate(xs), np.concatenate(ys)]).astype(np.float32)
+            ls.append(lab)
+        pts = np.column_stack([np.concatenate(xs), np.concatenate(ys)])
+        ratio = np.concatenate(steps)
+        self.blur_measured = (
+            blur_from_step(float(np.median(ratio))) if len(ratio) >= _MIN_BLUR_SAMPLES else None
+        )
+        return pts, np.concatenate(ls).astype(np.int32)
+
+    def _outlines(self, mask: ImageU8) -> list[list[FloatArray]]:
+        """Per dark region its outline as convex pieces (px, each n x 2 float64, grown to
+        contain the region's obstacle); valid only right after :meth:`mask` of the same
+        frame."""
+        if self._count <= 1 or not cv2.hasNonZero(mask):
+            return []
+        contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+        pts, lab = self._edge_points(mask)
+        measured = self.blur_measured
+        # An under-estimate would cut tips: the measurement's spread is a few per cent.
+        self._blur = self.blur_px if measured is None else 1.05 * measured + 0.02
         order = np.argsort(lab, kind="stable")
         lab, pts = lab[order], pts[order]
-        cuts = np.flatnonzero(np.diff(lab)) + 1
-        out: list[FloatArray] = []
-        for group in np.split(pts, cuts):
-            hull = cv2.convexHull(group)
-            if self.simplify_px > 0 and len(hull) > 3:
-                # Douglas-Peucker keeps a subset of the hull's vertices in order: still convex,
-                # and no dropped vertex lies farther than simplify_px outside (in the bound).
-                hull = cv2.approxPolyDP(hull, self.simplify_px, True)
-            if len(hull) < 3:
-                out.append(_box(group))
-                continue
-            out.append(hull.reshape(-1, 2).astype(np.float64))
+        starts = np.searchsorted(lab, np.arange(self._count + 1))
+        out: list[list[FloatArray]] = []
+        for contour in contours:
+            x0, y0 = contour[0, 0]
+            label = int(self._labels[y0, x0])
+            group = pts[starts[label] : starts[label + 1]]
+            out.append(self._region_outline(np.asarray(contour, dtype=np.int32), group))
         return out
+
+    def _region_outline(self, contour: NDArray[np.int32], points: FloatArray) -> list[FloatArray]:
+        """The convex pieces (px) of one region from its boundary ``contour`` (pixel centres,
+        in order) and its mid-level edge ``points`` (any order)."""
+        pix = contour.reshape(-1, 2).astype(np.float64)
+        across = min(cv2.minAreaRect(points.astype(np.float32))[1]) if len(points) >= 3 else 0.0
+        if len(points) >= 6 and across >= self.small_px:
+            loop = _order_along(pix, points)
+            poly = (
+                None
+                if loop is None
+                else refine_loop(
+                    loop, blur_px=self._blur, grow_px=self.grow_px, eps_px=self.simplify_px
+                )
+            )
+            if poly is not None:
+                pieces = self._pieces(poly)
+                if pieces is not None:
+                    return pieces
+        # Small, or too irregular for fitted edges: the hull of the edge points and the
+        # boundary pixels' centres, pushed out.
+        cloud = np.concatenate([pix, points]).astype(np.float32)
+        hull = cv2.convexHull(cloud).reshape(-1, 2).astype(np.float64)
+        if len(hull) < 3 or abs(signed_area(hull)) < 1e-6:
+            return [_box(cloud)]
+        return [np.array(_offset_convex(hull.tolist(), self.coarse_push_px))]
+
+    def _pieces(self, poly: FloatArray) -> list[FloatArray] | None:
+        """``poly`` as convex pieces: its hull when no pocket is deeper than
+        ``convex_tol_px``; ``None`` when it is not a simple polygon."""
+        if len(poly) < 3 or not np.all(np.isfinite(poly)):
+            return None
+        shape = Polygon(poly)
+        if not shape.is_valid or shape.area <= 0:
+            return None
+        hull = cv2.convexHull(poly.astype(np.float32)).reshape(-1, 2).astype(np.float64)
+        if signed_area(hull) < 0:
+            hull = hull[::-1].copy()
+        e = np.roll(hull, -1, axis=0) - hull
+        nrm = np.column_stack([e[:, 1], -e[:, 0]]) / np.maximum(np.hypot(*e.T), 1e-12)[:, None]
+        depth = ((hull * nrm).sum(axis=1)[None, :] - poly @ nrm.T).min(axis=1)
+        if float(depth.max()) <= self.convex_tol_px:
+            return [hull]
+        return convex_pieces(poly)
 
     def detect_pixels(
         self,
         image: ImageU8,
         channels: Channels | None = None,
         robot_px: tuple[float, float] | None = None,
-    ) -> list[FloatArray]:
-        """Published obstacle outlines in pixels (convex, grown), one n x 2 per region."""
-        return [
-            np.array(_offset_convex(o.tolist(), self.outline_bound_px))
-            for o in self._outlines(self.mask(image, channels, robot_px))
-        ]
+    ) -> list[list[FloatArray]]:
+        """Published obstacle outlines in pixels: per region its convex pieces (n x 2)."""
+        return self._outlines(self.mask(image, channels, robot_px))
 
     def detect(
         self,
@@ -415,47 +528,57 @@ class ObstacleDetector:
         channels: Channels | None = None,
         robot_px: tuple[float, float] | None = None,
     ) -> list[ConvexPolygon]:
-        """Obstacles in ``image`` as convex polygons in ``map`` (m), largest first, each
-        containing its obstacle as the class docstring states.
+        """All convex pieces of :meth:`detect_obstacles`, one list."""
+        return [p for group in self.detect_obstacles(image, channels, robot_px) for p in group]
+
+    def detect_obstacles(
+        self,
+        image: ImageU8,
+        channels: Channels | None = None,
+        robot_px: tuple[float, float] | None = None,
+    ) -> list[tuple[ConvexPolygon, ...]]:
+        """Obstacles in ``image``, largest first, each as the convex polygons in ``map`` (m)
+        whose union contains it as the class docstring states.
         ``channels``: ``cv2.split(image)`` if the caller already has it; ``robot_px``: the
         robot's centre (px) in this frame, if known (its top is then never an obstacle)."""
         edge = self._edge_mask(image, channels, robot_px)
         if self.reuse and self._unchanged(edge):
             self.reused += 1
-            return list(self._ref_polygons)
+            return list(self._ref_groups)
         self.measured += 1
         outlines = self._outlines(self._regions(edge))
-        if self._lib is not None and outlines:
-            found = [
-                ConvexPolygon(vertices=v, A=a, b=b)
-                for v, a, b, _ in sorted(
-                    _native.hulls_to_polygons(self._lib, outlines, self.outline_bound_px, self._h),
-                    key=lambda r: -r[3],
-                )
-            ]
-            if self.reuse:
-                self._ref_mask, self._ref_polygons = edge, found
-            return list(found)
-        h = self._hinv
+        flat = [p for group in outlines for p in group]
+        owner = [g for g, group in enumerate(outlines) for _ in group]
         polys: list[tuple[ConvexPolygon, float]] = []
-        for outline in outlines:
-            world: list[tuple[float, float]] = []
-            for u, v in _offset_convex(outline.tolist(), self.outline_bound_px):
-                # The homography preserves convexity on the field's side of the horizon.
-                q = h[2][0] * u + h[2][1] * v + h[2][2]
-                world.append(
-                    (
-                        (h[0][0] * u + h[0][1] * v + h[0][2]) / q,
-                        (h[1][0] * u + h[1][1] * v + h[1][2]) / q,
+        keep: list[int] = []
+        if self._lib is not None and flat:
+            for v, a, b, area, k in _native.hulls_to_polygons(self._lib, flat, 0.0, self._h):
+                polys.append((ConvexPolygon(vertices=v, A=a, b=b), area))
+                keep.append(k)
+        else:
+            h = self._hinv
+            for k, piece in enumerate(flat):
+                world: list[tuple[float, float]] = []
+                for u, v in piece.tolist():
+                    # The homography preserves convexity on the field's side of the horizon.
+                    q = h[2][0] * u + h[2][1] * v + h[2][2]
+                    world.append(
+                        (
+                            (h[0][0] * u + h[0][1] * v + h[0][2]) / q,
+                            (h[1][0] * u + h[1][1] * v + h[1][2]) / q,
+                        )
                     )
-                )
-            poly = _to_polygon(world)
-            if poly is not None:
-                polys.append(poly)
-        polys.sort(key=lambda pa: -pa[1])
-        found = [p for p, _ in polys]
+                got = _to_polygon(world)
+                if got is not None:
+                    polys.append(got)
+                    keep.append(k)
+        pieces: dict[int, list[tuple[ConvexPolygon, float]]] = {}
+        for (poly, area), k in zip(polys, keep, strict=True):
+            pieces.setdefault(owner[k], []).append((poly, area))
+        groups = sorted(pieces.values(), key=lambda ps: -sum(a for _, a in ps))
+        found = [tuple(p for p, _ in sorted(ps, key=lambda pa: -pa[1])) for ps in groups]
         if self.reuse:
-            self._ref_mask, self._ref_polygons = edge, found
+            self._ref_mask, self._ref_groups = edge, found
         return list(found)
 
 
@@ -473,22 +596,35 @@ def polygons_differ(a: ConvexPolygon, b: ConvexPolygon, tolerance: float) -> boo
 
 @dataclass(frozen=True)
 class TrackedObstacle:
-    """An obstacle with a stable id."""
+    """A convex piece of an obstacle with a stable id (the pieces of one non-convex obstacle
+    share its id)."""
 
     id: int
     polygon: ConvexPolygon
+
+
+def _centroid(pieces: Sequence[ConvexPolygon]) -> NDArray[np.float64]:
+    """The area-weighted centroid of an obstacle's pieces (m)."""
+    if len(pieces) == 1:
+        return np.asarray(pieces[0].centroid, dtype=np.float64)
+    w = np.array([max(p.area, 1e-12) for p in pieces])
+    c = np.array([p.centroid for p in pieces], dtype=np.float64)
+    return np.asarray((c * w[:, None]).sum(axis=0) / w.sum(), dtype=np.float64)
 
 
 class ObstacleTracker:
     """Gives detected obstacles ids that stay the same from frame to frame, and reports an
     obstacle only once it persists.
 
-    Each frame's polygons are matched greedily to the known obstacles by centroid distance
-    (at most ``match_distance`` m); unmatched polygons start new tracks (new ids). A track is
-    reported once it was seen in at least ``confirm`` of the last ``window`` updates (a real
-    obstacle appears after ``confirm`` frames; a speck of noise seen once never does) and
-    stays reported until it goes unseen for more than ``forget_after`` consecutive updates
-    (so one frame in which the robot hides an obstacle does not make it vanish).
+    An obstacle is one polygon, or the convex pieces of one non-convex obstacle (``groups``
+    of :meth:`update`); it is matched as a whole and all its pieces carry its id. Each
+    frame's obstacles are matched greedily to the known ones by centroid distance (at most
+    ``match_distance`` m; the area-weighted centroid of the pieces); unmatched ones start new
+    tracks (new ids). A track is reported once it was seen in at least ``confirm`` of the
+    last ``window`` updates (a real obstacle appears after ``confirm`` frames; a speck of
+    noise seen once never does) and stays reported until it goes unseen for more than
+    ``forget_after`` consecutive updates (so one frame in which the robot hides an obstacle
+    does not make it vanish).
 
     Raises:
         VisionError: a parameter out of range.
@@ -509,9 +645,11 @@ class ObstacleTracker:
         self.forget_after = int(forget_after)
         self.confirm = int(confirm)
         self.window = int(window)
-        # id -> (latest polygon, consecutive misses, hit bits of the last updates (bit 0 =
-        # this one), confirmed)
-        self._tracks: dict[int, tuple[ConvexPolygon, int, int, bool]] = {}
+        # id -> (latest pieces, their centroid, consecutive misses, hit bits of the last
+        # updates (bit 0 = this one), confirmed)
+        self._tracks: dict[
+            int, tuple[tuple[ConvexPolygon, ...], NDArray[np.float64], int, int, bool]
+        ] = {}
         self._next = 0
         self.updates = 0
 
@@ -520,15 +658,30 @@ class ObstacleTracker:
         """Whether enough frames were seen for an obstacle to be confirmed."""
         return self.updates >= self.confirm
 
-    def update(self, polygons: Sequence[ConvexPolygon]) -> list[TrackedObstacle]:
-        """Match this frame's ``polygons``; return the confirmed obstacles sorted by id."""
+    def update(
+        self, polygons: Sequence[ConvexPolygon], groups: Sequence[int] = ()
+    ) -> list[TrackedObstacle]:
+        """Match this frame's ``polygons`` (``groups[k]``: the obstacle polygon k is a piece
+        of; empty: one polygon per obstacle); return the confirmed obstacles' pieces sorted
+        by id.
+
+        Raises:
+            VisionError: ``groups`` not one per polygon.
+        """
+        if groups and len(groups) != len(polygons):
+            raise VisionError(f"{len(groups)} groups for {len(polygons)} polygons")
+        members: dict[int, list[ConvexPolygon]] = {}
+        for k, p in enumerate(polygons):
+            members.setdefault(groups[k] if groups else k, []).append(p)
+        found = [tuple(ps) for ps in members.values()]
+        centres = [_centroid(ps) for ps in found]
         self.updates += 1
         full = (1 << self.window) - 1
         ids = list(self._tracks)
         pairs: list[tuple[float, int, int]] = []
-        for j, p in enumerate(polygons):
+        for j, cj in enumerate(centres):
             for tid in ids:
-                d = float(np.hypot(*(p.centroid - self._tracks[tid][0].centroid)))
+                d = float(np.hypot(*(cj - self._tracks[tid][1])))
                 if d <= self.match_distance:
                     pairs.append((d, tid, j))
         pairs.sort()
@@ -539,19 +692,22 @@ class ObstacleTracker:
                 continue
             used_t.add(tid)
             used_p.add(j)
-            _, _, hits, ok = self._tracks[tid]
+            _, _, _, hits, ok = self._tracks[tid]
             hits = ((hits << 1) | 1) & full
-            self._tracks[tid] = (polygons[j], 0, hits, ok or hits.bit_count() >= self.confirm)
+            confirmed = ok or hits.bit_count() >= self.confirm
+            self._tracks[tid] = (found[j], centres[j], 0, hits, confirmed)
         for tid in ids:
             if tid not in used_t:
-                poly, missed, hits, ok = self._tracks[tid]
+                pieces, centre, missed, hits, ok = self._tracks[tid]
                 hits = (hits << 1) & full
                 if missed + 1 > self.forget_after or (not ok and hits == 0):
                     del self._tracks[tid]
                 else:
-                    self._tracks[tid] = (poly, missed + 1, hits, ok)
-        for j, p in enumerate(polygons):
+                    self._tracks[tid] = (pieces, centre, missed + 1, hits, ok)
+        for j, pieces in enumerate(found):
             if j not in used_p:
-                self._tracks[self._next] = (p, 0, 1, self.confirm <= 1)
+                self._tracks[self._next] = (pieces, centres[j], 0, 1, self.confirm <= 1)
                 self._next += 1
-        return [TrackedObstacle(t, tr[0]) for t, tr in sorted(self._tracks.items()) if tr[3]]
+        return [
+            TrackedObstacle(t, p) for t, tr in sorted(self._tracks.items()) if tr[4] for p in tr[0]
+        ]

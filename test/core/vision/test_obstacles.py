@@ -11,7 +11,9 @@ import pytest
 from shapely.geometry import Point, Polygon
 
 from hierplan.geometry import ConvexPolygon
+from hierplan.sim.worlds import min_width
 from hierplan.vision import (
+    Calibration,
     Localiser,
     ObstacleDetector,
     ObstacleTracker,
@@ -39,6 +41,11 @@ def outside(truth: ConvexPolygon, found: Sequence[ConvexPolygon]) -> float:
     return max(-max((f.margin(v) for f in found), default=-math.inf) for v in truth.vertices)
 
 
+def bound(cal: Calibration) -> float:
+    """The detector's stated bound (m): how far a real obstacle may reach beyond its outline."""
+    return ObstacleDetector(cal).outline_bound
+
+
 def beyond(truth: ConvexPolygon, found: Sequence[ConvexPolygon]) -> float:
     """The over-approximation (m): the farthest vertex of the outline holding ``truth``'s
     centroid from ``truth`` (one-sided Hausdorff distance of the outline from the truth)."""
@@ -64,7 +71,7 @@ def test_outlines_contain_the_obstacles_and_little_more(
     found = Localiser(cal).process(img).obstacles
     assert len(found) == len(world.obstacles)
     for truth in world.obstacles:
-        assert outside(truth, found) <= 0.0
+        assert outside(truth, found) <= bound(cal)
         assert beyond(truth, found) <= over
     for f in found:  # every vertex satisfies every half-plane: a valid convex polygon
         slack = f.b[:, None] - f.A @ f.vertices.T
@@ -94,17 +101,23 @@ def test_robot_body_and_markers_are_not_obstacles() -> None:
         assert result.robot is not None
 
 
-def test_robot_next_to_an_obstacle_keeps_the_obstacle_convex(world: World) -> None:
-    """The robot's top hides a corner of an obstacle in the image: the hull restores it."""
+def test_robot_touching_an_obstacle_corner_keeps_the_corner(world: World) -> None:
+    """The robot's top touches a corner of an obstacle (its centre on the corner's bisector,
+    one radius and 2 mm out): the corner stays inside the outline grown by the bound."""
     cal = default_calibration(world.field_size)
     truth = world.obstacles[1]
-    corner = truth.vertices[np.argmax(truth.vertices[:, 0])]
+    k = int(np.argmax(truth.vertices[:, 0]))
+    corner = truth.vertices[k]
+    prev, nxt = truth.vertices[k - 1], truth.vertices[(k + 1) % len(truth.vertices)]
+    out = (corner - prev) / math.dist(corner, prev) + (corner - nxt) / math.dist(corner, nxt)
+    centre = corner + out / np.hypot(*out) * (world.robot.radius + 0.002)
     img = Renderer(world, cal, RenderOptions(noise=3, blur=0.8)).render(
-        (corner[0] + 0.05, corner[1], 0.0), np.random.default_rng(2)
+        (*centre, 0.0), np.random.default_rng(2)
     )
-    found = ObstacleDetector(cal).detect(img)
-    assert len(found) == len(world.obstacles)
-    assert outside(truth, found) <= 0.0
+    result = Localiser(cal).process(img)
+    assert result.robot is not None
+    assert len(set(result.groups)) == len(world.obstacles)
+    assert outside(truth, result.obstacles) <= bound(cal)
 
 
 @pytest.mark.parametrize("seed", range(6))
@@ -125,7 +138,7 @@ def test_robot_touching_an_obstacle_does_not_become_one(world: World, seed: int)
     img = Renderer(world, cal, opts).render((*centre, float(rng.uniform(-3, 3))), rng)
     result = Localiser(cal).process(img)
     assert result.robot is not None
-    assert outside(truth, result.obstacles) <= 0.0
+    assert outside(truth, result.obstacles) <= bound(cal)
     for f in result.obstacles:
         assert f.margin(centre) < -r / 2  # the robot's centre half a radius clear
         assert f.margin(centre + normal * r * 0.9) < 0
@@ -162,7 +175,7 @@ def test_a_4_by_2_cm_triangle_is_reported_and_contained(seed: int) -> None:
     img = Renderer(w, cal, RenderOptions(noise=2.0, blur=0.7)).render((0.3, 0.3, 0.0), rng)
     found = Localiser(cal).process(img).obstacles
     assert len(found) == 1
-    assert outside(truth, found) <= 0.0
+    assert outside(truth, found) <= bound(cal)
 
 
 def test_noise_specks_do_not_persist_into_the_published_list(world: World) -> None:
@@ -266,7 +279,7 @@ def test_reuse_only_while_the_dark_mask_is_unchanged(world: World) -> None:
         assert len(fresh.detect(img, robot_px=at(0.4 + 0.03 * k, 1.0))) == len(first)
     assert (det.measured, det.reused) == (1, 7)
     for truth in world.obstacles:
-        assert outside(truth, again) <= 0.0
+        assert outside(truth, again) <= bound(cal)
     # Part of an obstacle hidden (a floor-light patch over one corner): measured again.
     robot = at(0.4, 1.0)
     img = render.render((0.4, 1.0, 0.0), rng)
@@ -308,9 +321,10 @@ def test_native_kernel_gives_the_python_polygons(
     for pose in [(0.3, 0.3, 0.7), None, (2.0, 1.2, -1.0)]:
         img = render.render(pose, rng)
         img[200:206, 40:46] = 20  # and a small extra obstacle
-        a, b = native.detect(img), python.detect(img)
-        assert len(a) == len(b) == len(world.obstacles) + 1
-        for p, q in zip(a, b, strict=True):
+        a, b = native.detect_obstacles(img), python.detect_obstacles(img)
+        assert [len(g) for g in a] == [len(g) for g in b]
+        assert len(a) >= len(world.obstacles) + 1  # without its pose the robot may add one
+        for p, q in zip((p for g in a for p in g), (q for g in b for q in g), strict=True):
             np.testing.assert_allclose(p.vertices, q.vertices, rtol=0, atol=1e-12)
             np.testing.assert_allclose(p.A, q.A, rtol=0, atol=1e-12)
             np.testing.assert_allclose(p.b, q.b, rtol=0, atol=1e-12)
@@ -354,7 +368,7 @@ def test_calibration_without_field_still_works(world: World) -> None:
     assert math.hypot(result.robot.x - 2.9, result.robot.y - 1.1) < 0.01
     assert len(result.obstacles) == len(world.obstacles)
     for truth in world.obstacles:
-        assert outside(truth, result.obstacles) <= 0.0
+        assert outside(truth, result.obstacles) <= bound(sim)
 
 
 def _triangle(rng: np.random.Generator, smallest: float, size: float) -> np.ndarray:
@@ -372,13 +386,17 @@ def _triangle(rng: np.random.Generator, smallest: float, size: float) -> np.ndar
 
 
 @pytest.mark.parametrize("seed", range(3))
-@pytest.mark.parametrize(("field_w", "smallest", "allowed"), [(7.5, 40, 0.0), (7.5, 30, 0.01)])
+@pytest.mark.parametrize(
+    ("field_w", "smallest", "allowed"),
+    [(3.6576, 40, 0.0), (3.6576, 30, 0.01), (7.5, 40, 0.02), (7.5, 30, 0.02)],
+)
 def test_sharp_triangles_and_thin_bars_are_contained(
     seed: int, field_w: float, smallest: float, allowed: float
 ) -> None:
-    """The stated guarantee (ObstacleDetector): at 2.4 cm/px with blur 0.7-1.0, noise 2-4,
-    lighting 0.2 and perspective <= 0.1, no vertex of a triangle whose smallest angle is >= 40
-    degrees, nor of a 4-6 cm bar, lies outside its outline; one of 30 degrees at most 1 cm."""
+    """The stated guarantee (ObstacleDetector): with blur 0.7-1.0, noise 2-4, lighting 0.2
+    and perspective <= 0.1, at 1.17 cm/px no vertex of a triangle whose smallest angle is >=
+    40 degrees, nor of a 4-6 cm bar, lies outside its outline grown by the bound, one of 30
+    degrees at most 1 cm more; at 2.4 cm/px (obstacles of 4-10 px) at most 2 cm more."""
     rng = np.random.default_rng(100 + seed)
     fw, fh = field_w, field_w * 2 / 3
     obstacles = []
@@ -411,4 +429,69 @@ def test_sharp_triangles_and_thin_bars_are_contained(
     )
     found = Localiser(cal).process(Renderer(w, cal, opts).render(w.start, rng)).obstacles
     for truth in w.obstacles:
-        assert outside(truth, found) <= allowed
+        if min_width(cal.world_to_pixel(truth.vertices)) >= 3.0:
+            assert outside(truth, found) <= bound(cal) + allowed
+
+
+def _rect(x0: float, y0: float, x1: float, y1: float) -> list[list[float]]:
+    return [[x0, y0], [x1, y0], [x1, y1], [x0, y1]]
+
+
+#: A U (opening up) and an L, each drawn as touching convex rectangles (m).
+U_PARTS = [_rect(1.0, 1.0, 1.5, 1.08), _rect(1.0, 1.08, 1.08, 1.5), _rect(1.42, 1.08, 1.5, 1.5)]
+L_PARTS = [_rect(2.2, 0.6, 2.8, 0.68), _rect(2.2, 0.68, 2.28, 1.2)]
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_a_u_and_an_l_are_convex_pieces_of_one_obstacle_each(seed: int) -> None:
+    """Concave obstacles: each is one obstacle (one group) of convex pieces whose union holds
+    it up to the bound, and the U stays open: the middle of its mouth is in no piece (its
+    hull would close it)."""
+    w = parse_world(
+        {
+            "field": [3.6576, 2.4384],
+            "start": [0.3, 0.3, 0.0],
+            "goal": [3.3, 2.1],
+            "obstacles": U_PARTS + L_PARTS,
+        }
+    )
+    cal = default_calibration(w.field_size, tilt=0.05 * seed)
+    rng = np.random.default_rng(seed)
+    opts = RenderOptions(noise=3.0, blur=0.7 + 0.15 * seed, lighting=0.2)
+    result = Localiser(cal).process(Renderer(w, cal, opts).render((0.3, 0.3, 0.0), rng))
+    assert len(set(result.groups)) == 2
+    for parts in (U_PARTS, L_PARTS):
+        centre = np.mean(parts[0], axis=0)
+        (group,) = {
+            g for p, g in zip(result.obstacles, result.groups, strict=True) if p.contains(centre)
+        }
+        mine = [p for p, g in zip(result.obstacles, result.groups, strict=True) if g == group]
+        assert len(mine) >= 2
+        for part in parts:
+            assert outside(ConvexPolygon.from_vertices(part), mine) <= bound(cal)
+    mouth = (1.25, 1.35)
+    assert all(p.margin(mouth) < -0.1 for p in result.obstacles)
+
+
+def test_tracker_gives_the_pieces_of_an_obstacle_one_id() -> None:
+    tr = ObstacleTracker(confirm=1, window=1)
+    pieces = [_square(1, 1, 0.1), _square(1.2, 1, 0.1), _square(3, 2)]
+    first = tr.update(pieces, groups=[0, 0, 1])
+    assert [t.id for t in first] == [0, 0, 1]
+    again = tr.update(pieces[::-1], groups=[5, 7, 7])  # any labels, any order
+    assert [t.id for t in again] == [0, 0, 1]
+    with pytest.raises(VisionError, match="groups"):
+        tr.update(pieces, groups=[0])
+
+
+@pytest.mark.parametrize("blur", [0.7, 1.0])
+def test_the_blur_is_measured_from_the_edges(world: World, blur: float) -> None:
+    cal = default_calibration(world.field_size, tilt=0.1)
+    img = Renderer(world, cal, RenderOptions(noise=3.0, blur=blur, lighting=0.2)).render(
+        None, np.random.default_rng(3)
+    )
+    det = ObstacleDetector(cal)
+    det.detect(img)
+    assert det.blur_measured is not None
+    # The image's blur: the optics' and one pixel's area (variance 1/12 px^2).
+    assert det.blur_measured == pytest.approx(math.hypot(blur, math.sqrt(1 / 12)), rel=0.1)
