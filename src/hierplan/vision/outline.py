@@ -329,6 +329,11 @@ def _angle(n0: FloatArray, n1: FloatArray) -> float:
 #: brightness crosses the mid level: 0.674 = -Phi^-1(1/4), for the two edges taken as
 #: independent (which overstates the distance near the apex, so it errs outward).
 _TIP_SIGMAS = 0.674
+#: How far inside a right-angled corner (blur sigmas, along its bisector) the mid-level
+#: contour passes: 0.8 measured on a blurred corner, rounded up.
+_BLUNT_SIGMAS = 1.0
+#: Fitted lines closer to parallel than this (rad) are taken for a bar's two sides, not a tip.
+_SHARPEST = math.radians(15.0)
 
 
 def _tip(
@@ -365,6 +370,8 @@ def _tip(
     elif not bool(np.all(np.minimum(pts @ n0 - c0, pts @ n1 - c1) <= 0.25)):
         return None
     half = 0.5 * min(_angle(n0, n1), math.pi)
+    if convex and 2.0 * half < _SHARPEST:
+        return None  # two edges of a thin bar, not a tip: keep its end
     recess = _TIP_SIGMAS * blur_px / max(math.sin(half), 0.05)
     zone = 2.0 * blur_px / max(math.sin(min(2 * half, math.pi / 2)), 0.05)
     if float(np.hypot(*(pts - x).T).max()) > zone + recess + 1.0:
@@ -373,7 +380,13 @@ def _tip(
         return [x]
     b = n0 + n1
     b /= max(float(np.hypot(*b)), 1e-12)
-    reach = float((pts @ b).max()) + recess + grow_px
+    far = float((pts @ b).max())
+    # A wedge's mid-level contour ends where the wedge is about 1.35 sigmas wide; wider
+    # there, the end is blunt (a bar's end): its contour ends on it, but for its corners.
+    width = 2.0 * (float(x @ b) - far) * math.tan(half)
+    if width > 2.0 * _TIP_SIGMAS * blur_px / math.cos(half) + blur_px:
+        recess = _BLUNT_SIGMAS * blur_px
+    reach = far + recess + grow_px
     if float(x @ b) <= reach:
         return [x]
     p = _meet(n0, c0, b, reach)
