@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 
+import cv2
 import numpy as np
 from numpy.typing import NDArray
 from scipy.special import ndtr
@@ -49,38 +50,18 @@ def signed_area(poly: FloatArray) -> float:
     """Shoelace signed area of the loop ``poly`` (n x 2), positive for the orientation whose
     outward edge normal is (e_y, -e_x)."""
     x, y = poly[:, 0], poly[:, 1]
-    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))
+    inner = float(x[:-1] @ y[1:] - x[1:] @ y[:-1])
+    return 0.5 * (inner + float(x[-1] * y[0] - x[0] * y[-1]))
 
 
 def _simplify(loop: FloatArray, eps: float) -> list[int]:
-    """Douglas-Peucker on the closed ordered ``loop``: the indices (increasing) of the kept
-    points; no point lies farther than ``eps`` from the chord of its span."""
-    m = len(loop)
-    c = loop.mean(axis=0)
-    i0 = int(np.argmax(np.hypot(*(loop - c).T)))
-    i1 = int(np.argmax(np.hypot(*(loop - loop[i0]).T)))
-    a, b = sorted((i0, i1))
-    keep = {a, b}
-    stack = [(a, b), (b, a + m)]
-    while stack:
-        s, e = stack.pop()
-        if e - s < 2:
-            continue
-        idx = np.arange(s + 1, e) % m
-        p, q = loop[s % m], loop[e % m]
-        d = q - p
-        ln = math.hypot(d[0], d[1])
-        rel = loop[idx] - p
-        if ln > 1e-12:
-            dist = np.abs(rel[:, 0] * d[1] - rel[:, 1] * d[0]) / ln
-        else:
-            dist = np.hypot(rel[:, 0], rel[:, 1])
-        k = int(np.argmax(dist))
-        if dist[k] > eps:
-            mid = s + 1 + k
-            keep.add(mid % m)
-            stack += [(s, mid), (mid, e)]
-    return sorted(keep)
+    """Douglas-Peucker (``cv2.approxPolyDP``) on the closed ordered ``loop``: the indices
+    (increasing) of the kept points; no point lies farther than ``eps`` from the chord of its
+    span."""
+    f32 = np.ascontiguousarray(loop, dtype=np.float32)
+    kept = cv2.approxPolyDP(f32.reshape(-1, 1, 2), eps, True).reshape(-1, 2)
+    where = {(float(x), float(y)): i for i, (x, y) in enumerate(f32.tolist())}
+    return sorted({where[(float(x), float(y))] for x, y in kept.tolist()})
 
 
 def _line(
@@ -95,8 +76,9 @@ def _line(
         return None
     mean = q.mean(axis=0)
     d = q - mean
-    _, vec = np.linalg.eigh(d.T @ d)
-    nv = vec[:, 0]
+    sxx, syy, sxy = float(d[:, 0] @ d[:, 0]), float(d[:, 1] @ d[:, 1]), float(d[:, 0] @ d[:, 1])
+    major = 0.5 * math.atan2(2.0 * sxy, sxx - syy)  # the direction of most spread
+    nv = np.array([-math.sin(major), math.cos(major)])
     if float(nv @ hint) < 0:
         nv = -nv
     if float(nv @ hint) < math.cos(math.radians(30)):
