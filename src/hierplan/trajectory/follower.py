@@ -121,6 +121,10 @@ class FollowerConfig:
         jump_slack: a pose farther than ``max speed x elapsed time + jump_slack`` from the
             last accepted one is suspect until a second pose within ``jump_slack`` of it
             confirms it (0: accept every pose).
+        retry_interval: at rest, once every solve has failed for ``stuck_time``, solve again
+            at most this often (s) until one succeeds (new plans included: a replan from
+            where the robot stands is tried within this time): the wheels stay stopped
+            either way, and a failing solve costs the most CPU (0: every pose).
     """
 
     rhc: RHCConfig = field(default_factory=RHCConfig)
@@ -132,12 +136,13 @@ class FollowerConfig:
     waypoint_tolerance: float = 0.0
     waypoint_lookahead: float = 0.0
     jump_slack: float = 0.1
+    retry_interval: float = 0.5
 
     def validate(self) -> None:
         """Raise :class:`PlanInputError` naming the first unusable field."""
         self.rhc.validate()
         for name in ("min_solve_interval", "stuck_time", "waypoint_tolerance",
-                     "waypoint_lookahead", "jump_slack"):  # fmt: skip
+                     "waypoint_lookahead", "jump_slack", "retry_interval"):  # fmt: skip
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0.0):
                 raise PlanInputError(f"{name} must be a number >= 0, got {v}")
@@ -272,6 +277,7 @@ class Follower:
         self._traj_tag: Any = None
         self._last_wheels = (0.0, 0.0)
         self._stuck_since: float | None = None
+        self._failing_since: float | None = None  # at rest with every solve failing
         self._recovery: _Recovery | None = None
         self._status = (Status.NO_PLAN, "waiting for feasible_sets")
 
@@ -435,7 +441,8 @@ class Follower:
         less than ``min_solve_interval`` ago. A PERIOD tick checks the inputs (NO_PLAN, NO_POSE,
         STALE_INPUT stop the wheels) and solves when ``solve_on_pose`` is off (every period)
         or when a pose is waiting and no solve began within the last period. While a recovery
-        pivot runs nothing is solved.
+        pivot runs nothing is solved; at rest after ``stuck_time`` of failed solves, at most
+        one solve per ``retry_interval`` until one succeeds.
         """
         cfg = self.config
         with self._lock:
@@ -473,6 +480,14 @@ class Follower:
             gap = cfg.min_solve_interval if trigger is Trigger.POSE else cfg.rhc.period
             if last is not None and now - last < gap:
                 return self._out()
+        failing = self._failing_since
+        if (
+            failing is not None
+            and now - failing >= cfg.stuck_time
+            and last is not None
+            and now - last < cfg.retry_interval
+        ):
+            return self._out()
         return self._solve(now, pose)
 
     def _solve(self, now: float, pose: _Pose) -> FollowerOutput:
@@ -496,11 +511,15 @@ class Follower:
             command = self.command(now)
         replan: ReplanRequest | None = None
         if rep.state in (PlannerState.FALLBACK, PlannerState.STOPPING):
+            if self._last_wheels != (0.0, 0.0):
+                self._failing_since = None
+            elif self._failing_since is None:
+                self._failing_since = now
             replan = self._check_stuck(now, pose.xyt, rep.message)
             if replan is not None:
                 return self._out(trajectory=new, report=rep, replan=replan, command=command)
         else:
-            self._stuck_since = None
+            self._stuck_since = self._failing_since = None
         code = _STATE_STATUS[rep.state]
         self._set(code, "following the plan" if code is Status.OK else rep.message)
         return self._out(trajectory=new, report=rep, command=command)
@@ -568,7 +587,7 @@ class Follower:
         if not end:
             return rec.pivot.wheels(rec.speed)
         self._recovery = None
-        self._stuck_since = None
+        self._stuck_since = self._failing_since = None
         planner.halt()
         self._set(Status.SOLVER_FAILED, f"recovery pivot ended: {end}; solving from rest")
         return None

@@ -3,6 +3,7 @@ the end-of-trajectory stop, stuck detection with the recovery pivot and the repl
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -307,3 +308,40 @@ def test_plan_and_pose_messages_in_another_frame_or_too_big_are_refused_by_name(
     assert f.on_pose((0.3, 0.3, 0.0), 0.0, 0.0, frame="base_link") is False
     assert f.status == (Status.INVALID_INPUT, "robot_pose: frame 'base_link' is not 'map'")
     assert f.tick(0.0).status is Status.NO_POSE  # the refused pose was not taken
+
+
+def test_at_rest_with_every_solve_failing_it_retries_slowly_until_a_new_plan() -> None:
+    """Nose to a set's edge with no room to pivot (min wheel speed > 0: no pivot at all), each
+    pose would start a failing solve; after ``stuck_time`` at most one solve per
+    ``retry_interval`` runs, the wheels stay stopped, and a new plan is tried within it."""
+    sets = [ConvexPolygon.from_vertices([[0.1, 0.1], [2.0, 0.1], [2.0, 0.5], [0.1, 0.5]]),
+            L_SETS[1]]  # fmt: skip
+    cfg = FollowerConfig(stuck_time=0.5, retry_interval=0.5, min_solve_interval=0.0)
+    f = Follower(Robot(min_wheel_speed=0.01), cfg)
+    f.on_plan(sets, [(0.3, 0.44), (1.72, 0.32), (1.75, 1.8)], plan_id=1)
+    pose = (0.3, 0.44, math.pi / 2)
+    solves: list[float] = []
+    t = 0.0
+    while t < 4.0:
+        f.on_pose(pose, t, t)
+        out = f.tick(t, Trigger.POSE)
+        if out.solved:
+            solves.append(t)
+            assert out.trajectory is None, "a solve facing the edge succeeded"
+        if not f.recovering:
+            assert (f.command(t).left, f.command(t).right) == (0.0, 0.0)
+        t = round(t + 0.05, 6)
+    late = [s for s in solves if s >= 2.5]
+    assert late, "no solve after stuck_time"
+    assert all(b - a >= 0.5 - 1e-9 for a, b in itertools.pairwise(late)), late
+    assert len([s for s in solves if s < 0.5]) >= 5, "solves before stuck_time were skipped"
+    # A new plan is tried within the retry interval, not at once: the wheels stay stopped.
+    f.on_plan(sets, [(0.3, 0.44), (1.0, 0.3), (1.72, 0.32), (1.75, 1.8)], plan_id=2)
+    t0, solved = t, None
+    while solved is None and t < t0 + 1.0:
+        f.on_pose(pose, t, t)
+        if f.tick(t, Trigger.POSE).solved:
+            solved = t
+        t = round(t + 0.05, 6)
+    assert solved is not None, "the new plan was never tried"
+    assert solved - late[-1] >= 0.5 - 1e-9
