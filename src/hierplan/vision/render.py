@@ -150,7 +150,10 @@ class Renderer:
         w, h = self.calibration.image_size
         s = self._s
         body = _disc(x, y, self.body_radius)
-        uv = self.calibration.world_to_pixel(body)
+        with np.errstate(over="ignore", invalid="ignore"):
+            uv = self.calibration.world_to_pixel(body)
+        if not np.isfinite(uv).all():
+            return out  # so far from the field that no pixel sees it
         u0 = max(math.floor(uv[:, 0].min()) - 2, 0)
         v0 = max(math.floor(uv[:, 1].min()) - 2, 0)
         u1 = min(math.ceil(uv[:, 0].max()) + 3, w)

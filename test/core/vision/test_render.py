@@ -97,6 +97,16 @@ def test_robot_outside_the_image_renders_the_field(world: World) -> None:
     assert np.array_equal(r.render((-5.0, -5.0, 0.0)), r.render(None))
 
 
+@pytest.mark.parametrize("far", [1e308, -1e308, 1e200])
+def test_a_finite_pose_far_beyond_the_field_renders_no_robot_instead_of_raising(
+    world: World, far: float
+) -> None:
+    r = Renderer(world, default_calibration(world.field_size))
+    empty = r.render(None)
+    assert np.array_equal(r.render((far, 1.0, 0.0)), empty)
+    assert np.array_equal(r.render((1.0, far, 0.5)), empty)
+
+
 def test_bad_render_options(world: World) -> None:
     with pytest.raises(VisionError, match="noise and blur must be >= 0"):
         RenderOptions(noise=-1)
