@@ -87,6 +87,7 @@ _RANGES: dict[str, tuple[float, float, float, str]] = {
     "pivot_speed": (_F.pivot_speed, 0.005, 2.0, "rim speed of the moving wheel in a recovery pivot, m/s"),
     "waypoint_lookahead": (0.0, 0.0, 5.0, "first target at least this far along the path, m"),
     "jump_slack": (_F.jump_slack, 0.0, 10.0, "a pose jump beyond reach + this is suspect, m; 0 off"),
+    "retry_interval": (_F.retry_interval, 0.0, 10.0, "stuck at rest: solve again at most this often, s"),
 }  # fmt: skip
 
 _SOLVER_STATUS = {
@@ -181,7 +182,7 @@ class RhcPlannerNode(Node):
                         sqp_max_iter=p("sqp_max_iter"))  # fmt: skip
         rhc = RHCConfig(period=p("period"), goal_tolerance=p("goal_tolerance"), ocp=ocp)
         names = ("min_solve_interval", "pose_timeout", "stuck_time", "pivot_speed",
-                 "waypoint_tolerance", "waypoint_lookahead", "jump_slack")  # fmt: skip
+                 "waypoint_tolerance", "waypoint_lookahead", "jump_slack", "retry_interval")  # fmt: skip
         rules = {n: float(p(n)) for n in names}
         return robot, FollowerConfig(rhc=rhc, solve_on_pose=bool(p("solve_on_pose")), **rules)
 
