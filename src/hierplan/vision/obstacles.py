@@ -487,8 +487,21 @@ class ObstacleDetector:
                 pieces = self._pieces(poly)
                 if pieces is not None:
                     return pieces
-        # Small, or too irregular for fitted edges: the hull of the edge points and the
-        # boundary pixels' centres, pushed out.
+            # Too irregular for fitted edges: if deeply concave (a U, which its hull would
+            # close), the boundary pixels' loop, pushed out.
+            ring = Polygon(cv2.approxPolyDP(contour, 0.5, True).reshape(-1, 2))
+            if (
+                len(ring.exterior.coords) >= 4
+                and ring.is_valid
+                and ring.convex_hull.area > 1.5 * ring.area
+            ):
+                grown = ring.buffer(self.coarse_push_px + 0.5, join_style="mitre", mitre_limit=2.0)
+                if isinstance(grown, Polygon) and grown.is_valid and not grown.is_empty:
+                    edge = np.asarray(grown.simplify(0.1).exterior.coords, dtype=np.float64)
+                    pieces = self._pieces(edge[:-1]) if len(edge) >= 4 else None
+                    if pieces is not None:
+                        return pieces
+        # Small: the hull of the edge points and the boundary pixels' centres, pushed out.
         cloud = np.concatenate([pix, points]).astype(np.float32)
         hull = cv2.convexHull(cloud).reshape(-1, 2).astype(np.float64)
         if len(hull) < 3 or abs(signed_area(hull)) < 1e-6:
