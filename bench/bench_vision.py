@@ -159,10 +159,11 @@ def _rot(pts: Any, phi: float) -> Any:
     return np.asarray(pts) @ np.array([[c, s], [-s, c]])
 
 
-def _hard_obstacles(rng: np.random.Generator) -> list[Any]:
-    """One cell's obstacles (centred on the origin, m): a sharp triangle, a thin bar, a
-    touching pair or a random convex polygon."""
-    kind = int(rng.integers(4))
+def _hard_obstacles(rng: np.random.Generator) -> tuple[str, list[Any]]:
+    """One cell's obstacle (centred on the origin, m) and its kind: a sharp triangle, a thin
+    bar, a touching pair, a random convex polygon, an L or a U (the concave ones as touching
+    convex parts, 4-6 cm thick)."""
+    kind = int(rng.integers(6))
     if kind == 0:  # triangle with its smallest angle 20-60 degrees
         a = math.radians(rng.uniform(20, 60))
         b = math.radians(rng.uniform(math.degrees(a), (180 - math.degrees(a)) / 1.0 - 10))
@@ -173,23 +174,35 @@ def _hard_obstacles(rng: np.random.Generator) -> list[Any]:
         c = math.pi - a - b
         l0 = size * math.sin(b) / math.sin(c)
         tri = np.array([[0.0, 0.0], [size, 0.0], [l0 * math.cos(a), l0 * math.sin(a)]])
-        return [_rot(tri - tri.mean(axis=0), rng.uniform(0, 2 * math.pi))]
+        return "triangle", [_rot(tri - tri.mean(axis=0), rng.uniform(0, 2 * math.pi))]
     if kind == 1:  # thin bar 4-6 cm wide
         w, ln = rng.uniform(0.04, 0.06), rng.uniform(0.1, 0.3)
         bar = np.array([[-ln, -w], [ln, -w], [ln, w], [-ln, w]]) / 2
-        return [_rot(bar, rng.uniform(0, math.pi))]
+        return "bar", [_rot(bar, rng.uniform(0, math.pi))]
     if kind == 2:  # two quadrilaterals sharing part of an edge
         w1, w2, h = rng.uniform(0.06, 0.15), rng.uniform(0.06, 0.15), rng.uniform(0.08, 0.2)
         left = np.array([[-w1, -h / 2], [0, -h / 2], [0, h / 2], [-w1, h / 2 * 0.6]])
         right = np.array([[0, -h / 3], [w2, -h / 2], [w2, h / 2], [0, h / 2]])
         phi = rng.uniform(0, 2 * math.pi)
-        return [_rot(left, phi), _rot(right, phi)]
+        return "touching", [_rot(left, phi), _rot(right, phi)]
+    if kind in (4, 5):  # an L or a U of bars t thick
+        t, a, b = rng.uniform(0.04, 0.06), rng.uniform(0.12, 0.25), rng.uniform(0.12, 0.25)
+        phi = rng.uniform(0, 2 * math.pi)
+
+        def box(x0: float, y0: float, x1: float, y1: float) -> Any:
+            return np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]]) - [a / 2, b / 2]
+
+        if kind == 4:
+            parts = [box(0, 0, a, t), box(0, t, t, b)]
+        else:
+            parts = [box(0, 0, a, t), box(0, t, t, b), box(a - t, t, a, b)]
+        return ("L" if kind == 4 else "U"), [_rot(q, phi) for q in parts]
     k = int(rng.integers(5, 9))
     ang = np.sort(rng.uniform(0, 2 * math.pi, k))
     r = rng.uniform(0.05, 0.12)
     pts = np.column_stack([np.cos(ang), rng.uniform(0.5, 1.0) * np.sin(ang)]) * r
     hull = Polygon(pts).convex_hull
-    return [np.asarray(hull.exterior.coords)[:-1]]
+    return "convex", [np.asarray(hull.exterior.coords)[:-1]]
 
 
 def _smallest_angle(vertices: Any) -> float:
@@ -200,19 +213,25 @@ def _smallest_angle(vertices: Any) -> float:
     return float(np.degrees(np.arccos(np.clip(cos, -1, 1))).min())
 
 
-def _hard_scene(field_w: float, rng: np.random.Generator) -> tuple[World, tuple[float, ...]]:
-    """A field of ``field_w`` x 2/3 of it (m) with one obstacle group per 0.6 m cell, and a
-    robot pose: free (two frames in three) or touching the nearest obstacle."""
+def _hard_scene(
+    field_w: float, rng: np.random.Generator
+) -> tuple[World, tuple[float, ...], list[tuple[str, list[int]]]]:
+    """A field of ``field_w`` x 2/3 of it (m) with one obstacle group per 0.6 m cell, a
+    robot pose: free (two frames in three) or touching the nearest obstacle, and the groups
+    (kind, indices of its parts among the world's obstacles)."""
     fw, fh = field_w, field_w * 2 / 3
     nx, ny = int(fw / 0.6), int(fh / 0.6)
     obstacles: list[list[list[float]]] = []
+    groups: list[tuple[str, list[int]]] = []
     for i in range(nx):
         for j in range(ny):
             if rng.random() < 0.3:
                 continue
             centre = np.array([(i + 0.5) * fw / nx, (j + 0.5) * fh / ny])
             centre += rng.uniform(-0.08, 0.08, 2)
-            obstacles += [(g + centre).tolist() for g in _hard_obstacles(rng)]
+            kind, parts = _hard_obstacles(rng)
+            groups.append((kind, list(range(len(obstacles), len(obstacles) + len(parts)))))
+            obstacles += [(g + centre).tolist() for g in parts]
     polys = [Polygon(o) for o in obstacles]
     while True:
         x, y = rng.uniform(0.15, fw - 0.15), rng.uniform(0.15, fh - 0.15)
@@ -227,7 +246,7 @@ def _hard_scene(field_w: float, rng: np.random.Generator) -> tuple[World, tuple[
         cx, cy = q.x + 0.0905 * v[0], q.y + 0.0905 * v[1]
         if min(p.distance(Point(cx, cy)) for p in polys) > 0.09 and 0.1 < cx < fw - 0.1:
             x, y = cx, cy
-    return _world(fw, fh, obstacles), (x, y, rng.uniform(-math.pi, math.pi))
+    return _world(fw, fh, obstacles), (x, y, rng.uniform(-math.pi, math.pi)), groups
 
 
 def _world(fw: float, fh: float, obstacles: list[list[list[float]]]) -> World:
@@ -246,10 +265,12 @@ def _outlines(field_w: float, scenes: int, seed: int) -> dict[str, Any]:
     rng = np.random.default_rng(seed)
     outside, over, pos, head = [], [], [], []
     by_angle: dict[str, list[float]] = {"< 30": [], "30-40": [], ">= 40": []}
+    by_kind: dict[str, list[float]] = {}
     missed = small_missed = small = counted = not_found = 0
-    bounds = []
+    mouths = closed = 0
+    bounds, pieces_per = [], []
     for _ in range(scenes):
-        world, pose = _hard_scene(field_w, rng)
+        world, pose, groups = _hard_scene(field_w, rng)
         cal = default_calibration(world.field_size, 320, 240, float(rng.uniform(0, 0.1)))
         opts = RenderOptions(
             noise=float(rng.uniform(2, 4)),
@@ -260,7 +281,8 @@ def _outlines(field_w: float, scenes: int, seed: int) -> dict[str, Any]:
         img = Renderer(world, cal, opts).render(pose, rng)
         loc = Localiser(cal)
         res = loc.process(img)
-        bounds.append(loc.obstacles.outline_bound)
+        bound = loc.obstacles.outline_bound
+        bounds.append(bound)
         if res.robot is None:
             not_found += 1
         else:
@@ -268,9 +290,12 @@ def _outlines(field_w: float, scenes: int, seed: int) -> dict[str, Any]:
             head.append(abs((res.robot.theta - pose[2] + math.pi) % (2 * math.pi) - math.pi))
         found = [Polygon(p.vertices) for p in res.obstacles]
         truth = [Polygon(p.vertices) for p in world.obstacles]
-        for t, tp in zip(world.obstacles, truth, strict=True):
-            wide = min_width(cal.world_to_pixel(t.vertices)) >= 3.0
-            if not any(f.intersects(tp) for f in found):
+        for g in set(res.groups):
+            pieces_per.append(res.groups.count(g))
+        for kind, idx in groups:
+            parts = [world.obstacles[i] for i in idx]
+            wide = all(min_width(cal.world_to_pixel(t.vertices)) >= 3.0 for t in parts)
+            if not any(f.intersects(truth[i]) for f in found for i in idx):
                 if wide:
                     missed += 1
                 else:
@@ -280,10 +305,19 @@ def _outlines(field_w: float, scenes: int, seed: int) -> dict[str, Any]:
                 small += 1
                 continue
             counted += 1
-            out = max(-max(p.margin(v) for p in res.obstacles) for v in t.vertices)
+            out = max(-max(p.margin(v) for p in res.obstacles) for t in parts for v in t.vertices)
             outside.append(out)
-            angle = _smallest_angle(t.vertices)
-            by_angle["< 30" if angle < 30 else "30-40" if angle < 40 else ">= 40"].append(out)
+            by_kind.setdefault(kind, []).append(out)
+            if kind in ("triangle", "bar", "convex"):
+                angle = _smallest_angle(parts[0].vertices)
+                by_angle["< 30" if angle < 30 else "30-40" if angle < 40 else ">= 40"].append(out)
+            if kind == "U":
+                arms = [Polygon(world.obstacles[i].vertices) for i in idx[1:]]
+                gap = arms[0].distance(arms[1])
+                if gap >= 3.0 * loc.obstacles.metres_per_px[0] + 2 * bound:
+                    mouths += 1
+                    c = (np.asarray(arms[0].centroid.coords[0]) + arms[1].centroid.coords[0]) / 2
+                    closed += int(any(p.margin(c) > -bound for p in res.obstacles))
         for f in found:
             held = [tp for tp in truth if f.intersects(tp)]
             if held:
@@ -291,7 +325,7 @@ def _outlines(field_w: float, scenes: int, seed: int) -> dict[str, Any]:
                 over.append(max(u.distance(Point(x, y)) for x, y in f.exterior.coords))
     # Speed on these frames: single frames (from scratch) and as the node runs (a stream of
     # one scene with the robot driving, outlines reused while the dark mask is unchanged).
-    world, pose = _hard_scene(field_w, rng)
+    world, pose, _ = _hard_scene(field_w, rng)
     cal = default_calibration(world.field_size, 320, 240, 0.1)
     render = Renderer(world, cal, RenderOptions(noise=3.0, blur=0.85, lighting=0.2))
     stream = [
@@ -299,18 +333,30 @@ def _outlines(field_w: float, scenes: int, seed: int) -> dict[str, Any]:
     ]
     o = np.array(outside) * 1000
     h = np.array(over) * 1000
+    b = float(np.mean(bounds) * 1000)
     return {
         "scenes": scenes,
         "obstacles_wide": counted + missed,
         "obstacles_narrow_reported": small,
         "obstacles_narrow_missed": small_missed,
         "missed_wide": missed,
-        "outline_bound_mm": float(np.mean(bounds) * 1000),
+        "outline_bound_mm": b,
         "vertex_outside_mm": [float(np.percentile(o, q)) for q in (50, 95, 99)] + [float(o.max())],
+        "vertex_outside_grown_by_bound_mm": [float(np.percentile(o - b, q)) for q in (99,)]
+        + [float((o - b).max())],
         "vertex_outside_max_mm_by_smallest_angle_deg": {
             k: float(np.max(v) * 1000) if v else math.nan for k, v in by_angle.items()
         },
         "obstacles_by_smallest_angle_deg": {k: len(v) for k, v in by_angle.items()},
+        "vertex_outside_max_mm_by_kind": {
+            k: float(np.max(v) * 1000) for k, v in sorted(by_kind.items())
+        },
+        "obstacles_by_kind": {k: len(v) for k, v in sorted(by_kind.items())},
+        "u_mouths_at_least_3px": mouths,
+        "u_mouths_closed": closed,
+        "pieces_per_obstacle_max": int(max(pieces_per, default=0)),
+        "over_grown_by_bound_mm": [float(np.percentile(h + b, q)) for q in (50, 95, 99)]
+        + [float((h + b).max())],
         "over_mm": [float(np.percentile(h, q)) for q in (50, 95, 99)] + [float(h.max())],
         "position_p95_cm": float(np.percentile(pos, 95) * 100),
         "heading_p95_deg": math.degrees(float(np.percentile(head, 95))),
@@ -335,11 +381,20 @@ def _print_outlines(outline: dict[str, dict[str, Any]]) -> None:
         return " / ".join(f"{x:.1f}" for x in v)
 
     row("scenes / obstacles >= 3 px wide", lambda r: f"{r['scenes']} / {r['obstacles_wide']}", "")
-    row("outline_bound (growth), mm", lambda r: f"{r['outline_bound_mm']:.1f}", "")
     row(
-        "vertex outside p50 / p95 / p99 / max, mm",
+        "outline_bound (published in ObstacleArray), mm",
+        lambda r: f"{r['outline_bound_mm']:.1f}",
+        "",
+    )
+    row(
+        "vertex outside the published outline p50 / p95 / p99 / max, mm",
         lambda r: q4(r["vertex_outside_mm"]),
         "p99 <= 5, max <= 10",
+    )
+    row(
+        "vertex outside the outline grown by outline_bound p99 / max, mm",
+        lambda r: q4(r["vertex_outside_grown_by_bound_mm"]),
+        "<= 0",
     )
     row(
         "vertex outside max, mm, by smallest angle < 30 / 30-40 / >= 40 deg (count)",
@@ -347,9 +402,32 @@ def _print_outlines(outline: dict[str, dict[str, Any]]) -> None:
             f"{m:.1f} ({r['obstacles_by_smallest_angle_deg'][k]})"
             for k, m in r["vertex_outside_max_mm_by_smallest_angle_deg"].items()
         ),
-        ">= 40: <= 0",
+        "",
     )
-    row("over-approximation p50 / p95 / p99 / max, mm", lambda r: q4(r["over_mm"]), "<= 15")
+    row(
+        "vertex outside max, mm, by kind (count)",
+        lambda r: ", ".join(
+            f"{k} {m:.1f} ({r['obstacles_by_kind'][k]})"
+            for k, m in r["vertex_outside_max_mm_by_kind"].items()
+        ),
+        "",
+    )
+    row(
+        "over-approximation of the published outline p50 / p95 / p99 / max, mm",
+        lambda r: q4(r["over_mm"]),
+        "<= 15",
+    )
+    row(
+        "... of the outline grown by outline_bound p50 / p95 / p99 / max, mm",
+        lambda r: q4(r["over_grown_by_bound_mm"]),
+        "<= 15",
+    )
+    row(
+        "U mouths (>= 3 px) closed by an outline / counted",
+        lambda r: f"{r['u_mouths_closed']} / {r['u_mouths_at_least_3px']}",
+        "0",
+    )
+    row("most convex pieces of one obstacle", lambda r: f"{r['pieces_per_obstacle_max']}", "")
     row("missed, >= 3 px wide", lambda r: f"{r['missed_wide']}", "0")
     row(
         "< 3 px wide: reported / missed",
@@ -371,6 +449,44 @@ def _print_outlines(outline: dict[str, dict[str, Any]]) -> None:
     print()
 
 
+def figure(path: Path, seed: int = 7) -> None:
+    """Write a PNG of one hard scene at 1.17 cm/px (4x enlarged): the true obstacles in
+    green, the published convex pieces in red, the pieces grown by ``outline_bound`` in
+    orange (drawn as their offset polygons), the robot's estimated centre in blue."""
+    import cv2
+
+    rng = np.random.default_rng(seed)
+    kinds: set[str] = set()
+    while not {"U", "L", "triangle", "touching"} <= kinds:
+        world, pose, groups = _hard_scene(3.6576, rng)
+        kinds = {k for k, _ in groups}
+    cal = default_calibration(world.field_size, 320, 240, 0.08)
+    opts = RenderOptions(noise=3.0, blur=0.85, lighting=0.2, lighting_angle=1.0)
+    img = Renderer(world, cal, opts).render(pose, rng)
+    loc = Localiser(cal)
+    res = loc.process(img)
+    s = 4
+    big = cv2.resize(img, (320 * s, 240 * s), interpolation=cv2.INTER_NEAREST)
+
+    def draw(xy: Any, colour: tuple[int, int, int]) -> None:
+        uv = (cal.world_to_pixel(np.asarray(xy)) + 0.5) * s * 16
+        cv2.polylines(big, [np.round(uv).astype(np.int32)], True, colour, 1, cv2.LINE_AA, 4)
+
+    bound = loc.obstacles.outline_bound
+    for p in res.obstacles:
+        grown = Polygon(p.vertices).buffer(bound, join_style="mitre")
+        draw(np.asarray(grown.exterior.coords)[:-1], (0, 140, 255))
+    for t in world.obstacles:
+        draw(t.vertices, (0, 200, 0))
+    for p in res.obstacles:
+        draw(p.vertices, (0, 0, 255))
+    if res.robot is not None:
+        u, v = (cal.world_to_pixel(np.array([[res.robot.x, res.robot.y]]))[0] + 0.5) * s
+        cv2.circle(big, (round(u), round(v)), 4, (255, 0, 0), -1)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    cv2.imwrite(str(path), big)
+
+
 def main(argv: list[str]) -> None:
     """Run the benchmark (see the module docstring)."""
     ap = argparse.ArgumentParser(prog="bench_vision", description=__doc__)
@@ -378,10 +494,16 @@ def main(argv: list[str]) -> None:
     ap.add_argument("--seconds", type=float, default=2.0, help="seconds per speed run")
     ap.add_argument("--scenes", type=int, default=150, help="hard scenes per outline run")
     ap.add_argument("--outlines-only", action="store_true", help="only the outline measures")
+    ap.add_argument("--seed", type=int, default=13_001, help="first seed of the outline runs")
+    ap.add_argument("--figure", type=Path, help="write the outlines figure (PNG) here and stop")
     args = ap.parse_args(argv)
+    if args.figure is not None:
+        figure(args.figure)
+        print(f"wrote {args.figure}")
+        return
     outline = {
         f"{fw:.2f} m field ({100 * fw / 312:.2f} cm/px)": _outlines(fw, args.scenes, seed)
-        for fw, seed in ((3.6576, 13_001), (7.5, 13_002))
+        for fw, seed in ((3.6576, args.seed), (7.5, args.seed + 1))
     }
     _print_outlines(outline)
     if args.outlines_only:
