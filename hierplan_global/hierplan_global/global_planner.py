@@ -57,7 +57,7 @@ from hierplan.ros.qos import COMMAND, LATCHED, POSE
 from hierplan.ros.status import status_code
 from hierplan.status import Status
 from hierplan.world import SAFETY_MARGIN, Robot, World, load_world
-from hierplan_global.plan_msgs import FRAME, plan_messages
+from hierplan_global.plan_msgs import plan_messages
 from hierplan_msgs.msg import FeasibleSetArray, ObstacleArray, PlannerStatus
 
 # The unknown-map planner registers itself as "unknown" when hierplan.grid is imported.
@@ -240,34 +240,22 @@ class GlobalPlannerNode(Node):
         )
 
     # ----- messages -> events ---------------------------------------------------------------
-    def _frame_ok(self, topic: str, frame: str) -> bool:
-        if frame in ("", FRAME) or self._ex is None:
-            return self._ex is not None
-        self._emit(self._ex.reject(topic, f"frame {frame!r} is not {FRAME!r}"))
-        return False
-
     def _on_obstacles(self, msg: ObstacleArray) -> None:
-        if self._frame_ok("obstacles", msg.header.frame_id):
-            assert self._ex is not None
+        if self._ex is not None:
             loops = [points_array(m.vertices) for m in msg.obstacles]
             ids = [int(m.id) for m in msg.obstacles]
-            # The executive grows the obstacles by the message's outline bound.
-            self._emit(
-                self._ex.on_obstacles(
-                    loops, ids, self._now(), outline_bound=float(msg.outline_bound)
-                )
-            )
+            now, bound, frame = self._now(), float(msg.outline_bound), msg.header.frame_id
+            self._emit(self._ex.on_obstacles(loops, ids, now, outline_bound=bound, frame=frame))
 
     def _on_goal(self, msg: PoseStamped) -> None:
-        if self._frame_ok("goal_pose", msg.header.frame_id):
-            assert self._ex is not None
+        if self._ex is not None:
             x, y, _ = pose_to_xytheta(msg)
-            self._emit(self._ex.on_goal((x, y), self._now()))
+            self._emit(self._ex.on_goal((x, y), self._now(), frame=msg.header.frame_id))
 
     def _on_pose(self, msg: PoseStamped) -> None:
-        if self._frame_ok("robot_pose", msg.header.frame_id):
-            assert self._ex is not None
-            self._emit(self._ex.on_pose(pose_to_xytheta(msg), self._now()))
+        if self._ex is not None:
+            xyt = pose_to_xytheta(msg)
+            self._emit(self._ex.on_pose(xyt, self._now(), frame=msg.header.frame_id))
 
     def _on_replan_request(self, msg: PlannerStatus) -> None:
         if self._ex is not None:

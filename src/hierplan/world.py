@@ -41,6 +41,7 @@ from hierplan.geometry import ConvexPolygon, PolygonError, SimplePolygon
 
 __all__ = [
     "BUNDLED_WORLDS",
+    "MAP_FRAMES",
     "SAFETY_MARGIN",
     "Robot",
     "UnknownSettings",
@@ -64,6 +65,9 @@ class WorldError(HierplanError):
 #: localisation error, since the feasible sets' edges lie exactly one planned radius from the
 #: obstacles. The one default; every node and the graph import it.
 SAFETY_MARGIN = 0.02
+
+#: The frame ids a pose, goal, map or plan may carry (REP 105: ``map``; empty means ``map``).
+MAP_FRAMES = ("", "map")
 
 
 @dataclass(frozen=True)

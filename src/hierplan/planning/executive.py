@@ -71,7 +71,7 @@ from hierplan.planning.errors import ExecutiveConfigError, InvalidObstaclesError
 from hierplan.planning.known import GlobalPlan, PlanFailure
 from hierplan.planning.registry import GlobalPlanner, PlanRequest, make_planner
 from hierplan.status import Status
-from hierplan.world import SAFETY_MARGIN, Robot
+from hierplan.world import MAP_FRAMES, SAFETY_MARGIN, Robot
 
 __all__ = [
     "DEFAULT_FIELD_SIZE",
@@ -486,6 +486,7 @@ class GlobalExecutive:
         now: float,
         topic: str = "obstacles",
         outline_bound: float = 0.0,
+        frame: str = "map",
     ) -> GlobalOutput:
         """A new obstacle list (the map), e.g. from the localiser.
 
@@ -496,9 +497,12 @@ class GlobalExecutive:
         becomes the map. Refused (``INVALID_INPUT`` naming ``topic`` and the fault, map and
         plan unchanged): anything :func:`check_obstacles` refuses, a bound that is not a
         finite number in [0, ``max_outline_bound``], and an empty list while a non-empty map
-        is known. The same map as the current one (with a plan) changes nothing; a new or
-        first map (a new bound included) replans at once.
+        is known, or a ``frame`` (the message's frame id) other than ``map`` or empty. The same
+        map as the current one (with a plan) changes nothing; a new or first map (a new bound
+        included) replans at once.
         """
+        if frame not in MAP_FRAMES:
+            return self._wrong_frame(topic, frame)
         limit = self._config.max_outline_bound
         if isinstance(outline_bound, bool) or not (
             isinstance(outline_bound, int | float)
@@ -528,22 +532,32 @@ class GlobalExecutive:
         return self._replan(f"{len(polys)} obstacles received", now)
 
     def on_goal(
-        self, goal: tuple[float, float], now: float, topic: str = "goal_pose"
+        self, goal: tuple[float, float], now: float, topic: str = "goal_pose", frame: str = "map"
     ) -> GlobalOutput:
         """A goal (x, y), m: always replans (the same goal again too), never throttled. A NaN
-        or infinite goal is refused (``INVALID_INPUT``, goal unchanged)."""
+        or infinite goal, or one in another ``frame`` than ``map`` (or empty), is refused
+        (``INVALID_INPUT``, goal unchanged)."""
+        if frame not in MAP_FRAMES:
+            return self._wrong_frame(topic, frame)
         if len(goal) != 2 or not _finite(goal):
             return self.reject(topic, f"{tuple(goal)} has a NaN or infinite value")
         self._goal = (float(goal[0]), float(goal[1]))
         return self._replan(f"new goal ({self._goal[0]:.3f}, {self._goal[1]:.3f})", now)
 
     def on_pose(
-        self, pose: tuple[float, float, float], now: float, topic: str = "robot_pose"
+        self,
+        pose: tuple[float, float, float],
+        now: float,
+        topic: str = "robot_pose",
+        frame: str = "map",
     ) -> GlobalOutput:
         """A robot pose (x m, y m, heading rad). Replans, at most once per
         ``min_replan_interval``, when there is no ok plan, when the robot left the corridor,
-        or when the planner needs it; otherwise nothing. A NaN or infinite pose is refused
-        (``INVALID_INPUT``, pose unchanged)."""
+        or when the planner needs it; otherwise nothing. A NaN or infinite pose, or one in
+        another ``frame`` than ``map`` (or empty), is refused (``INVALID_INPUT``, pose
+        unchanged)."""
+        if frame not in MAP_FRAMES:
+            return self._wrong_frame(topic, frame)
         if len(pose) != 3 or not _finite(pose):
             return self.reject(topic, f"{tuple(pose)} has a NaN or infinite value")
         self._start = (float(pose[0]), float(pose[1]), float(pose[2]))
@@ -614,6 +628,9 @@ class GlobalExecutive:
         return GlobalOutput(
             plan_id=self._plan_id, status=Status.INVALID_INPUT, message=f"{topic}: {fault}"
         )
+
+    def _wrong_frame(self, topic: str, frame: str) -> GlobalOutput:
+        return self.reject(topic, f"frame {frame!r} is not 'map'")
 
     # ----- planning ------------------------------------------------------------------------
     def _throttled(self, now: float) -> bool:

@@ -56,7 +56,7 @@ from hierplan.trajectory.rhc import (
     StepReport,
     plan_problem,
 )
-from hierplan.world import Robot
+from hierplan.world import MAP_FRAMES, Robot
 
 __all__ = [
     "MAX_PLAN_SETS",
@@ -72,8 +72,8 @@ __all__ = [
     "plan_size_problem",
 ]
 
-#: The frames a pose or a plan may come in (REP 105: ``map``; empty means ``map``).
-FRAMES = ("", "map")
+#: The frames a pose or a plan may come in (see :data:`hierplan.world.MAP_FRAMES`).
+FRAMES = MAP_FRAMES
 
 #: Limits on one plan message, checked before any geometry is built from it (a convex set of
 #: 10,000 vertices costs a second of CPU to build): a global planner's sets have a few dozen

@@ -572,3 +572,24 @@ def test_a_gap_narrower_than_the_robot_once_grown_by_the_bound_is_not_planned_th
     assert out.status is Status.UNREACHABLE, out.message
     assert out.plan is not None
     assert out.plan.feasible_sets == []
+
+
+def test_a_goal_pose_or_map_in_another_frame_is_refused_by_topic_and_changes_nothing() -> None:
+    ex, fake = _planned()
+    n = len(fake.requests)
+    for out in (
+        ex.on_goal((1.0, 1.0), 5.0, frame="odom"),
+        ex.on_pose((0.5, 0.5, 0.0), 5.0, frame="base_link"),
+        ex.on_obstacles([_square(1.5, 1.0)], [7], 5.0, frame="camera"),
+    ):
+        assert out.status is Status.INVALID_INPUT
+        assert out.plan is None
+        assert "is not 'map'" in out.message
+    assert [o.message.split(":")[0] for o in (
+        ex.on_goal((1.0, 1.0), 6.0, frame="odom"),
+        ex.on_pose((0.5, 0.5, 0.0), 6.0, frame="odom"),
+        ex.on_obstacles([], [], 6.0, frame="odom"),
+    )] == ["goal_pose", "robot_pose", "obstacles"]  # fmt: skip
+    assert len(fake.requests) == n, "a refused message reached the planner"
+    # An empty frame id means map.
+    assert ex.on_goal((1.0, 1.0), 7.0, frame="").status is Status.OK
