@@ -218,8 +218,14 @@ class FaultRig:
     def to_stamp(self, t_wall: float) -> float:
         """``t_wall`` (``time.time()``) on the ground truth's stamp clock: shifted by the median
         stamp - arrival offset of the last 50 samples that arrived before it."""
+        rows: list[tuple[float, float, float, float, float]] = []
         with self._lock:
-            rows = [g for g in self._gt if g[4] <= t_wall][-50:] or self._gt[:50]
+            for g in reversed(self._gt):  # newest first: the wanted ones are near the end
+                if g[4] <= t_wall:
+                    rows.append(g)
+                    if len(rows) == 50:
+                        break
+            rows = rows or self._gt[:50]
         if not rows:
             return t_wall
         offset = float(np.median([g[0] - g[4] for g in rows]))
