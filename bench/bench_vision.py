@@ -9,13 +9,16 @@
   (target <= 1 cm), heading error p95 (<= 3 deg), obstacle intersection-over-union (for
   information: the outlines are grown to contain the obstacles, issue 13), for the
   paper-sized markers under two conditions and for a sweep of marker sizes.
-- Conservative outlines (issue 13) on harder scenes drawn from fresh seeds: sharp-cornered
-  triangles, thin 4-6 cm bars, touching pairs and random convex polygons; blur 0.7-1.0,
-  noise 2-4, lighting gradient 0.2, perspective up to 0.1; the robot at a random free pose
-  or touching an obstacle. At the paper's field (1.17 cm/px) and a 7.5 m one (2.4 cm/px):
-  how far a true vertex lies outside every outline (targets p99 <= 5 mm, max <= 1 cm), the
-  over-approximation (one-sided Hausdorff distance of the outline from the obstacles it
-  holds), obstacles >= 3 px wide missed (target 0), robot errors, frames/s.
+- Conservative outlines (issue 13) on harder scenes drawn from fresh seeds (``--seed``):
+  sharp-cornered triangles, thin 4-6 cm bars, touching pairs, random convex polygons, and
+  concave Ls and Us of 4-6 cm bars; blur 0.7-1.0, noise 2-4, lighting gradient 0.2,
+  perspective up to 0.1; the robot at a random free pose or touching an obstacle. At the
+  paper's field (1.17 cm/px) and a 7.5 m one (2.4 cm/px): how far a true vertex lies
+  outside the published outline (targets p99 <= 5 mm, max <= 1 cm) and outside it grown by
+  ``outline_bound``, the over-approximation (one-sided Hausdorff distance of each published
+  piece from the obstacles it touches, also grown by the bound; target <= 1.5 cm), Us whose
+  mouth an outline closes, obstacles >= 3 px wide missed (target 0), robot errors, frames/s
+  (``--figure PATH``: a PNG of outlines over one such frame).
 
 ``python -m bench.bench_vision [--frames N] [--seconds S]``; prints a Markdown table and
 writes ``out/bench/vision.json``. The machine may be shared: the CPU-time numbers are the
@@ -369,7 +372,8 @@ def _outlines(field_w: float, scenes: int, seed: int) -> dict[str, Any]:
 def _print_outlines(outline: dict[str, dict[str, Any]]) -> None:
     print(
         "Conservative outlines on hard scenes (sharp triangles, thin 4-6 cm bars, touching "
-        "pairs; blur 0.7-1.0, noise 2-4, lighting 0.2, perspective <= 0.1), 320 x 240:\n"
+        "pairs, Ls and Us; blur 0.7-1.0, noise 2-4, lighting 0.2, perspective <= 0.1), "
+        "320 x 240:\n"
     )
     print("| measure | " + " | ".join(outline) + " | target |")
     print("|---|" + "---|" * len(outline) + "---|")

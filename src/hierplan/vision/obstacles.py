@@ -487,15 +487,17 @@ class ObstacleDetector:
                 pieces = self._pieces(poly)
                 if pieces is not None:
                     return pieces
-            # Too irregular for fitted edges: if deeply concave (a U, which its hull would
-            # close), the boundary pixels' loop, pushed out.
-            ring = Polygon(cv2.approxPolyDP(contour, 0.5, True).reshape(-1, 2))
+            # Too irregular for fitted edges: if concave (a U, which its hull would close),
+            # the boundary pixels' loop, pushed out.
+            ring = Polygon(cv2.approxPolyDP(contour, 0.3, True).reshape(-1, 2))
             if (
                 len(ring.exterior.coords) >= 4
                 and ring.is_valid
-                and ring.convex_hull.area > 1.5 * ring.area
+                and ring.convex_hull.area > 1.15 * ring.area
             ):
-                grown = ring.buffer(self.coarse_push_px + 0.5, join_style="mitre", mitre_limit=2.0)
+                # A boundary pixel's centre lies at most 0.5 px inside the edge (the next
+                # pixel out is lighter than the edge level); the simplification may cut 0.3.
+                grown = ring.buffer(0.8, join_style="mitre", mitre_limit=2.0)
                 if isinstance(grown, Polygon) and grown.is_valid and not grown.is_empty:
                     edge = np.asarray(grown.simplify(0.1).exterior.coords, dtype=np.float64)
                     pieces = self._pieces(edge[:-1]) if len(edge) >= 4 else None
