@@ -380,9 +380,6 @@ class _Camera:
         self.renderer = Renderer(world, cal, RenderOptions(noise=2.0, blur=0.7), markers)
         self.executive = LocaliserExecutive(Localiser(cal, markers, track=True))
         self.rng = rng
-        #: m: the outline bound the localiser node publishes with these obstacles
-        #: (ObstacleArray.outline_bound); the global executive grows them by it.
-        self.outline_bound = 0.0
 
     def frame(
         self, truth: tuple[float, float, float], now: float
@@ -392,5 +389,6 @@ class _Camera:
         obstacles = None
         if out.obstacles is not None:
             polys = [o.polygon for o in out.obstacles]
-            obstacles = (polys, [o.id for o in out.obstacles], self.outline_bound)
+            # The bound the localiser node publishes with them (ObstacleArray.outline_bound).
+            obstacles = (polys, [o.id for o in out.obstacles], self.executive.outline_bound)
         return pose, obstacles

@@ -35,3 +35,27 @@ def test_the_robot_reaches_the_goal_around_concave_obstacles(camera: bool, unkno
     clear = float(np.min(gaps)) - WORLD.robot.radius
     assert clear > 0.0
     assert 0.0 < run.min_clearance <= clear + 1e-9  # the simulator's measure adds the field edge
+
+
+def test_the_camera_path_grows_the_map_by_the_localisers_outline_bound(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    from hierplan.planning.executive import GlobalExecutive
+    from hierplan.vision import Localiser, MarkerSpec
+    from hierplan.vision.calibration import default_calibration
+    from hierplan.vision.executive import LocaliserExecutive
+
+    seen: list[float] = []
+    original = GlobalExecutive.on_obstacles
+
+    def recording(self: GlobalExecutive, *args: object, **kw: object):  # type: ignore[no-untyped-def]
+        seen.append(float(kw.get("outline_bound", 0.0)))  # type: ignore[arg-type]
+        return original(self, *args, **kw)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(GlobalExecutive, "on_obstacles", recording)
+    simulate_world(WORLD, SimConfig(seed=2, camera=True, t_max=1.0))
+    cal = default_calibration(WORLD.field_size, 320, 240, 0.0)
+    published = LocaliserExecutive(Localiser(cal, MarkerSpec(), track=True)).outline_bound
+    assert seen
+    assert published > 0.0
+    assert seen == pytest.approx([published] * len(seen))
