@@ -8,7 +8,7 @@ localised, unknown map with ground truth plus noise. Reported per mode: worlds a
 collisions, the smallest clearance of the robot's disc from any obstacle's outline or the
 field edge (ground truth), and every failure with its reason and the command that repeats it.
 
-``python -m bench.bench_concave [--worlds N] [--seed S] [--jobs J]``; the worlds are written to
+``python -m bench.bench_concave [--worlds N] [--seed S] [--jobs J] [--modes M,...]``; the worlds are written to
 ``out/bench/concave/worlds`` (``./hierplan sweep out/bench/concave/worlds [--camera]
 [--unknown]`` runs them again), the rows and summaries to ``out/bench/concave.json``.
 """
@@ -60,11 +60,21 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--worlds", type=int, default=30, help="random concave worlds (default 30)")
     ap.add_argument("--seed", type=int, default=0, help="seed of the first world (default 0)")
     ap.add_argument("--jobs", type=int, default=2, help="processes (default 2)")
+    ap.add_argument("--modes", default=",".join(MODES), help=f"subset of {','.join(MODES)}")
     args = ap.parse_args(argv)
+    modes = [m for m in args.modes.split(",") if m]
+    unknown = sorted(set(modes) - set(MODES))
+    if unknown:
+        ap.error(f"--modes: unknown mode(s) {', '.join(unknown)} (have: {', '.join(MODES)})")
     names = write_worlds(args.worlds, args.seed, WORLDS)
     sim = lockstep_simulator()
     out: dict[str, Any] = {"worlds": names, "seed": args.seed, "modes": {}}
-    for mode, base in MODES.items():
+    if OUT.exists():
+        old = json.loads(OUT.read_text())
+        if old.get("worlds") == names and old.get("seed") == args.seed:
+            out["modes"] = old.get("modes", {})  # the same worlds: keep the other modes' rows
+    for mode in modes:
+        base = MODES[mode]
         opts = SweepOptions(unknown=base.unknown, camera=base.camera, jobs=args.jobs)
         jobs, skipped = dir_jobs(WORLDS, seed=args.seed)
         print(f"## {mode}: {len(jobs)} worlds", flush=True)
