@@ -50,7 +50,7 @@ from hierplan.trajectory.ocp import OCPConfig
 from hierplan.trajectory.simulate import Sample, min_clearance
 from hierplan.world import SAFETY_MARGIN, World
 
-__all__ = ["SimConfig", "SimRun", "SimSample", "simulate_world"]
+__all__ = ["SimConfig", "SimRun", "SimSample", "simulate_world", "warm_up"]
 
 
 @dataclass(frozen=True)
@@ -190,6 +190,13 @@ class _Stack:
         self.replans += 1
         self.last_plan = plan
         self.follower.on_plan(plan.feasible_sets, plan.waypoints, out.plan_id, reachable=plan.ok)
+
+
+def warm_up(world: World, config: SimConfig | None = None) -> None:
+    """Build now, in this process, the solver structures that runs like ``world`` with
+    ``config`` use (seconds of CPU; they are shared by every run of the process with the same
+    robot and solver settings): a sweep calls it before forking its workers."""
+    _Stack(world, config or SimConfig()).follower.warm_up()
 
 
 def simulate_world(world: World, config: SimConfig | None = None) -> SimRun:

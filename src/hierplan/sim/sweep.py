@@ -9,6 +9,7 @@ gives the real one, :func:`hierplan.sim.lockstep.simulate_world` with its ``SimC
 
 from __future__ import annotations
 
+import contextlib
 import importlib
 import json
 import math
@@ -110,10 +111,12 @@ SimulateFn = Callable[[World, Any], SimResult]
 @dataclass(frozen=True)
 class Simulator:
     """The simulate function and the config type it takes, which is built as
-    ``config(unknown=..., seed=..., camera=..., t_max=...)``."""
+    ``config(unknown=..., seed=..., camera=..., t_max=...)``; ``warm_up(world, config)``, if
+    given, prepares this process for such runs (forked workers inherit what it built)."""
 
     simulate: SimulateFn
     config: Callable[..., Any]
+    warm_up: Callable[[Any, Any], None] | None = None
 
 
 def lockstep_simulator() -> Simulator:
@@ -125,7 +128,9 @@ def lockstep_simulator() -> Simulator:
     """
     try:
         lockstep = importlib.import_module("hierplan.sim.lockstep")
-        return Simulator(simulate=lockstep.simulate_world, config=lockstep.SimConfig)
+        return Simulator(
+            simulate=lockstep.simulate_world, config=lockstep.SimConfig, warm_up=lockstep.warm_up
+        )
     except (ImportError, AttributeError) as exc:
         raise SimulatorUnavailableError(
             f"the lockstep simulator hierplan.sim.lockstep is not available ({exc})"
@@ -329,6 +334,18 @@ def _run_one(job: WorldJob, options: SweepOptions, sim: Simulator) -> dict[str, 
         )
 
 
+def _warm(job: WorldJob, options: SweepOptions, sim: Simulator) -> None:
+    """Let the simulator prepare the parent for runs like ``job`` (the solvers: ~1-2 s a world
+    otherwise); a failure here is left to that world's own run to report."""
+    assert sim.warm_up is not None
+    with contextlib.suppress(Exception):  # the world's own run names any fault
+        world = job.world if job.world is not None else random_world(job.n_obstacles, job.seed)
+        config = sim.config(
+            unknown=options.unknown, seed=job.seed, camera=options.camera, t_max=options.t_max
+        )
+        sim.warm_up(world, config)
+
+
 def _worker(
     conn: multiprocessing.connection.Connection,
     job: WorldJob,
@@ -368,6 +385,8 @@ def _iter_rows(
 ) -> Iterator[dict[str, Any]]:
     """Rows in the order the worlds finish, at most ``options.jobs`` processes at once."""
     ctx = _context()
+    if sim.warm_up is not None and jobs and ctx.get_start_method() == "fork":
+        _warm(jobs[0], options, sim)
     pending = list(reversed(jobs))
     running: dict[multiprocessing.connection.Connection, _Running] = {}
     try:

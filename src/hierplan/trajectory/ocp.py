@@ -125,7 +125,8 @@ class OCPConfig:
         fast_cold: with ``solver="sqpmethod"``, try the SQP on cold solves too (first plan,
             retries) before IPOPT.
         max_set_edges: the largest set edge count :meth:`FeasibleSetOCP.warm_up` builds
-            structures for (larger sets get theirs at their first solve).
+            structures for (larger sets get theirs at their first solve, 0.1-0.2 s inside a
+            step). The inflated sets of random worlds often have 7 or 8 edges.
         continuity_weight: > 0: speed and acceleration continuity with the previous plan as a
             penalty of this weight (never makes a problem infeasible; the default); 0: as hard
             equality constraints.
@@ -144,7 +145,7 @@ class OCPConfig:
     qp_solver: str = "daqp"
     max_iter: int = 40
     sqp_max_iter: int = 6
-    max_set_edges: int = 6
+    max_set_edges: int = 8
     continuity_weight: float = 10.0
     fast_cold: bool = True
 
@@ -490,7 +491,7 @@ class FeasibleSetOCP:
 
     def warm_up(self) -> None:
         """Build the structures of every phase in :attr:`phases` for every edge count up to
-        ``max_set_edges`` now (~0.1-0.2 s each; 10 with the defaults), so that no solve of a
+        ``max_set_edges`` now (~0.1-0.2 s each; 15 with the defaults), so that no solve of a
         run pays for one."""
         for edges in range(4, max(4, self.config.max_set_edges) + 1, 2):
             for phase in self.phases:

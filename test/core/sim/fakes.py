@@ -70,3 +70,18 @@ def die_on_seed_1(world: World, config: FakeConfig) -> FakeRun:
 
 def fake(fn: Any) -> Simulator:
     return Simulator(simulate=fn, config=FakeConfig)
+
+
+#: What :func:`warm` built in this process (a forked worker inherits it).
+WARMED: list[int] = []
+
+
+def warm(world: World, config: FakeConfig) -> None:
+    WARMED.append(config.seed)
+
+
+def needs_warm(world: World, config: FakeConfig) -> FakeRun:
+    """A run that fails unless its process inherited the parent's warm-up."""
+    if not WARMED:
+        raise RuntimeError("not warmed up")
+    return goal(world, config)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 from typing import Any
@@ -182,3 +183,14 @@ def test_json_is_written_whole_or_not_at_all(
         write_json(res, out)
     assert json.loads(out.read_text()) == data  # the old file, intact
     assert [p.name for p in tmp_path.iterdir()] == ["sweep.json"]  # no temporary file left
+
+
+@pytest.mark.skipif(
+    not hasattr(__import__("os"), "fork"), reason="workers inherit the warm-up only when forked"
+)
+def test_the_parent_warms_up_once_and_forked_workers_inherit_it() -> None:
+    fakes.WARMED.clear()
+    sim = dataclasses.replace(fakes.fake(fakes.needs_warm), warm_up=fakes.warm)
+    res = run_sweep(random_jobs(3, obstacles=(0,), seed=5), sim, SweepOptions(jobs=2))
+    assert [r["outcome"] for r in res.rows] == ["goal"] * 3, [r["reason"] for r in res.rows]
+    assert fakes.WARMED == [5], "warm-up ran other than once, with the first world, in the parent"
