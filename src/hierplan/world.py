@@ -10,6 +10,9 @@ Format (every length in metres, angles in radians, speeds in m/s)::
     goal: [3.4, 2.19]                 # x, y
     obstacles:                        # simple polygons, vertices in either orientation
       - [[0.9, 1.16], [0.79, 1.22], [0.72, 1.44], [0.96, 1.58]]
+      - outline: [[2.0, 0.5], [2.2, 0.5], [2.2, 0.7], [2.0, 0.7]]   # a moving obstacle
+        motion: {velocity: [0.0, 0.05]}    # or {patrol: {path: [[x, y], ...], speed: v}}
+        appear_at: 5.0                     # or {waypoints: [[t, x, y], ...]}; optional
     unknown: {grid_cells: [50, 50], sensor_horizon: 10}   # optional: unknown-map scenario
 
 :func:`load_world` refuses every malformed file with a :class:`WorldError` naming the key and
@@ -21,10 +24,18 @@ is cut into convex pieces. :attr:`World.obstacles` holds the convex pieces (what
 the physics and the OCP consume; their union is exactly the obstacles), each with the id of the
 obstacle it belongs to in :attr:`World.obstacle_ids`; :attr:`World.outlines` holds the
 outlines, one per obstacle (for rendering, clearance and messages).
+
+An obstacle written as a mapping may move (:mod:`hierplan.motion`): ``outline`` is where it is
+when it appears (at ``appear_at``, s, default 0), ``motion`` translates it from there.
+:attr:`World.obstacles` and :attr:`World.outlines` are the obstacles as written; the field at
+world time ``t`` is :meth:`World.at` (a world whose obstacles are those present at ``t``, where
+they are then) or :meth:`World.obstacles_at`. A world without motion is exactly as before, and
+``at(t)`` is the world itself.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 from collections.abc import Mapping
@@ -38,6 +49,7 @@ import yaml
 
 from hierplan.errors import HierplanError
 from hierplan.geometry import ConvexPolygon, PolygonError, SimplePolygon
+from hierplan.motion import ConstantVelocity, Motion, ObstacleMotion, Patrol, TimedWaypoints
 
 __all__ = [
     "BUNDLED_WORLDS",
@@ -54,7 +66,7 @@ __all__ = [
 ]
 
 #: Worlds shipped with hierplan, by name.
-BUNDLED_WORLDS = ("paper_known", "paper_unknown", "concave_field")
+BUNDLED_WORLDS = ("paper_known", "paper_unknown", "concave_field", "moving_field")
 
 
 class WorldError(HierplanError):
@@ -100,9 +112,13 @@ class World:
         outline_polygons: the obstacles' outlines, in id order, when any obstacle has more
             than one piece: their pieces, concatenated, are ``obstacles`` (checked); empty
             when every piece is an obstacle of its own. Read :attr:`outlines`.
+        motions: per outline (in the order of :attr:`outlines`), when and where it moves;
+            empty: every obstacle stands where written from t = 0. ``obstacles`` and
+            ``outlines`` are the obstacles as written (each where it appears).
 
     Raises:
-        WorldError: ``obstacle_ids`` or ``outline_polygons`` do not match ``obstacles``.
+        WorldError: ``obstacle_ids`` or ``outline_polygons`` do not match ``obstacles``, or
+            ``motions`` does not have one entry per outline.
     """
 
     field_size: tuple[float, float]
@@ -114,9 +130,14 @@ class World:
     unknown: UnknownSettings | None = None
     obstacle_ids: tuple[int, ...] = field(default=())
     outline_polygons: tuple[SimplePolygon, ...] = field(default=())
+    motions: tuple[ObstacleMotion, ...] = field(default=())
 
     def __post_init__(self) -> None:
         n = len(self.obstacles)
+        if self.motions and len(self.motions) != len(self.outlines):
+            raise WorldError(
+                f"motions: {len(self.motions)} entries for {len(self.outlines)} obstacles"
+            )
         if not self.outline_polygons:
             return
         pieces = [p for o in self.outline_polygons for p in o.pieces]
@@ -152,6 +173,54 @@ class World:
             k += len(o.pieces)
         return tuple(out)
 
+    @functools.cached_property
+    def moving_ids(self) -> frozenset[int]:
+        """Ids of the obstacles that move (have a motion)."""
+        if not self.motions:
+            return frozenset()
+        return frozenset(
+            i for i, m in zip(self.outline_ids, self.motions, strict=True) if m.motion is not None
+        )
+
+    def obstacles_at(self, t: float) -> tuple[tuple[int, SimplePolygon], ...]:
+        """Every obstacle present at world time ``t`` (s) as (id, outline where it is then;
+        its ``pieces`` moved with it), in id order.
+
+        Raises:
+            WorldError: ``t`` is not finite.
+        """
+        if not math.isfinite(t):
+            raise WorldError(f"time: must be finite, got {t!r}")
+        if not self.motions:
+            return tuple(zip(self.outline_ids, self.outlines, strict=True))
+        out = []
+        for oid, poly, m in zip(self.outline_ids, self.outlines, self.motions, strict=True):
+            if m.present(t):
+                out.append((oid, poly.translated(*m.offset(t))))
+        return tuple(out)
+
+    def at(self, t: float) -> World:
+        """The field at world time ``t`` (s): a world without motions whose obstacles are those
+        present at ``t``, where they are then, with their ids (this world itself when nothing
+        moves or appears). Static obstacles keep their polygon objects.
+
+        Raises:
+            WorldError: ``t`` is not finite.
+        """
+        if not math.isfinite(t):
+            raise WorldError(f"time: must be finite, got {t!r}")
+        if not self.motions:
+            return self
+        present = self.obstacles_at(t)
+        outlines = tuple(o for _, o in present)
+        return dataclasses.replace(
+            self,
+            obstacles=tuple(p for o in outlines for p in o.pieces),
+            obstacle_ids=tuple(i for i, o in present for _ in o.pieces),
+            outline_polygons=() if all(o.convex for o in outlines) else outlines,
+            motions=(),
+        )
+
     @property
     def width(self) -> float:
         """Field width (m), along x."""
@@ -168,8 +237,16 @@ class World:
         Returns human-readable messages; empty when start and goal are clear.
         """
         out: list[str] = []
+        # Moving obstacles count where they are at t = 0; a goal is also checked against every
+        # obstacle dropped in later without a motion (it would block the goal for good).
+        at_start = self.obstacles_at(0.0)
+        later = tuple(
+            (oid, poly)
+            for oid, poly, m in zip(self.outline_ids, self.outlines, self.motions, strict=False)
+            if m.motion is None and not m.present(0.0)
+        )
         for label, p in (("start", self.start[:2]), ("goal", self.goal)):
-            for oid, poly in zip(self.outline_ids, self.outlines, strict=True):
+            for oid, poly in at_start + (later if label == "goal" else ()):
                 m = -poly.margin(p)  # distance from the obstacle, negative inside
                 if m < self.robot.radius:
                     depth = self.robot.radius - m
@@ -189,6 +266,8 @@ class World:
 
 _TOP_KEYS = {"name", "field", "robot", "start", "goal", "obstacles", "unknown", "description"}
 _ROBOT_KEYS = set(Robot.__dataclass_fields__)
+_OBSTACLE_KEYS = ("outline", "motion", "appear_at")
+_MOTION_KINDS = ("velocity", "patrol", "waypoints")
 
 
 def _number(value: Any, key: str) -> float:
@@ -212,6 +291,84 @@ def _require(data: Mapping[str, Any], key: str, where: str = "") -> Any:
     if key not in data:
         raise WorldError(f"{where}{key}: missing required key")
     return data[key]
+
+
+def _keys(data: Any, key: str, allowed: tuple[str, ...]) -> Mapping[str, Any]:
+    if not isinstance(data, Mapping):
+        raise WorldError(f"{key}: expected a mapping, got {type(data).__name__}")
+    bad = sorted(set(map(str, data)) - set(allowed))
+    if bad:
+        raise WorldError(f"{key}.{bad[0]}: unknown key (allowed: {', '.join(allowed)})")
+    return data
+
+
+def _points(value: Any, key: str, n: int, least: int) -> list[tuple[float, ...]]:
+    if not isinstance(value, list | tuple):
+        raise WorldError(f"{key}: expected a list of points, got {type(value).__name__}")
+    if len(value) < least:
+        raise WorldError(f"{key}: needs at least {least} points, got {len(value)}")
+    return [_vector(p, f"{key}[{j}]", n) for j, p in enumerate(value)]
+
+
+def _parse_motion(
+    raw: Any, key: str, outline: SimplePolygon, field_size: tuple[float, float]
+) -> Motion:
+    """One obstacle's ``motion`` entry, checked to keep the outline inside the field."""
+    spec = _keys(raw, key, _MOTION_KINDS)
+    if len(spec) != 1:
+        raise WorldError(
+            f"{key}: expected exactly one of {', '.join(_MOTION_KINDS)}, got "
+            f"{', '.join(map(str, spec)) or 'none'}"
+        )
+    kind = str(next(iter(spec)))
+    k = f"{key}.{kind}"
+    w, h = field_size
+    v = outline.vertices
+    x0, y0 = (float(c) for c in v.min(axis=0))
+    x1, y1 = (float(c) for c in v.max(axis=0))
+    tol = 1e-9 * max(w, h)
+    motion: Motion
+    if kind == "velocity":
+        vx, vy = _vector(spec[kind], k, 2)
+        if x0 < -tol or y0 < -tol or x1 > w + tol or y1 > h + tol:
+            raise WorldError(
+                f"{k}: the outline [{x0}, {x1}] x [{y0}, {y1}] is not inside the field "
+                f"[0, {w}] x [0, {h}] (an obstacle with a velocity bounces off the field's edges)"
+            )
+        return ConstantVelocity.for_field((vx, vy), (x0, y0, x1, y1), field_size)
+    if kind == "patrol":
+        p = _keys(spec[kind], k, ("path", "speed"))
+        pts = _points(_require(p, "path", f"{k}."), f"{k}.path", 2, 2)
+        speed = _number(_require(p, "speed", f"{k}."), f"{k}.speed")
+        if speed <= 0.0:
+            raise WorldError(f"{k}.speed: must be positive (m/s), got {speed}")
+        path = tuple((a, b) for a, b in pts)
+        if all(q == path[0] for q in path):
+            raise WorldError(f"{k}.path: the path has zero length (every point is {path[0]})")
+        motion = Patrol(path, speed)
+        where, ref = f"{k}.path", [(x, y) for x, y in path]
+    else:
+        pts = _points(spec[kind], k, 3, 2)
+        for j, (t, _, _) in enumerate(pts):
+            if t < 0.0:
+                raise WorldError(f"{k}[{j}][0]: time must be >= 0 s, got {t}")
+            if j and t <= pts[j - 1][0]:
+                raise WorldError(
+                    f"{k}[{j}][0]: time {t} s is not after the previous {pts[j - 1][0]} s "
+                    "(waypoint times must increase)"
+                )
+        motion = TimedWaypoints(tuple((t, x, y) for t, x, y in pts))
+        where, ref = k, [(x, y) for _, x, y in pts]
+    ox, oy = ref[0]
+    for j, (x, y) in enumerate(ref):
+        dx, dy = x - ox, y - oy
+        if x0 + dx < -tol or y0 + dy < -tol or x1 + dx > w + tol or y1 + dy > h + tol:
+            raise WorldError(
+                f"{where}[{j}]: the obstacle leaves the field there: its outline spans "
+                f"[{x0 + dx:.4f}, {x1 + dx:.4f}] x [{y0 + dy:.4f}, {y1 + dy:.4f}], the field "
+                f"[0, {w}] x [0, {h}]"
+            )
+    return motion
 
 
 def parse_world(data: Any, name: str = "world") -> World:
@@ -270,17 +427,33 @@ def parse_world(data: Any, name: str = "world") -> World:
     if not isinstance(obs_raw, list):
         raise WorldError(f"obstacles: expected a list of polygons, got {type(obs_raw).__name__}")
     outlines: list[SimplePolygon] = []
-    for i, poly in enumerate(obs_raw):
+    motions: list[ObstacleMotion] = []
+    for i, entry in enumerate(obs_raw):
         key = f"obstacles[{i}]"
+        spec: Mapping[str, Any] = {}
+        poly = entry
+        if isinstance(entry, Mapping):
+            spec = _keys(entry, key, _OBSTACLE_KEYS)
+            poly = _require(spec, "outline", f"{key}.")
+            key = f"{key}.outline"
         if not isinstance(poly, list):
             raise WorldError(
-                f"{key}: expected a list of [x, y] vertices, got {type(poly).__name__}"
+                f"{key}: expected a list of [x, y] vertices (or a mapping with outline, motion, "
+                f"appear_at), got {type(poly).__name__}"
             )
         verts = [_vector(p, f"{key}[{j}]", 2) for j, p in enumerate(poly)]
         try:
-            outlines.append(SimplePolygon.from_vertices(verts))
+            outline = SimplePolygon.from_vertices(verts)
         except PolygonError as exc:
             raise WorldError(f"{key}: {exc}") from exc
+        outlines.append(outline)
+        appear = _number(spec.get("appear_at", 0.0), f"obstacles[{i}].appear_at")
+        if appear < 0.0:
+            raise WorldError(f"obstacles[{i}].appear_at: must be >= 0 s, got {appear}")
+        motion = None
+        if spec.get("motion") is not None:
+            motion = _parse_motion(spec["motion"], f"obstacles[{i}].motion", outline, (w, h))
+        motions.append(ObstacleMotion(motion, appear))
 
     unknown: UnknownSettings | None = None
     if "unknown" in data:
@@ -315,6 +488,7 @@ def parse_world(data: Any, name: str = "world") -> World:
         unknown=unknown,
         obstacle_ids=tuple(i for i, o in enumerate(outlines) for _ in o.pieces),
         outline_polygons=() if all(o.convex for o in outlines) else tuple(outlines),
+        motions=() if all(m.static for m in motions) else tuple(motions),
     )
 
 
@@ -361,6 +535,15 @@ def world_to_dict(world: World) -> dict[str, Any]:
         "goal": list(world.goal),
         "obstacles": [np.round(p.vertices, 6).tolist() for p in world.outlines],
     }
+    for k, m in enumerate(world.motions):
+        if m.static:
+            continue
+        entry: dict[str, Any] = {"outline": out["obstacles"][k]}
+        if m.motion is not None:
+            entry["motion"] = m.motion.to_dict()
+        if m.appear_at > 0.0:
+            entry["appear_at"] = m.appear_at
+        out["obstacles"][k] = entry
     if world.unknown is not None:
         out["unknown"] = {
             "grid_cells": list(world.unknown.grid_cells),

@@ -181,6 +181,15 @@ class ConvexPolygon:
         p = np.asarray(point, dtype=np.float64)
         return bool(np.all(self.A @ p <= self.b + tol))
 
+    def translated(self, dx: float, dy: float) -> ConvexPolygon:
+        """The polygon moved by (``dx``, ``dy``) m: same shape and vertex order, ``A`` shared,
+        ``b`` shifted (no re-validation; a translate of a valid polygon is valid)."""
+        if dx == 0.0 and dy == 0.0:
+            return self
+        v = self.vertices + np.array([dx, dy])
+        b = self.b + self.A @ np.array([dx, dy])
+        return ConvexPolygon(vertices=v, A=self.A, b=b)
+
     def intersection(self, other: ConvexPolygon) -> FloatArray:
         """The vertices (k x 2, counter-clockwise; k = 0 when they do not overlap in an area)
         of ``self ∩ other``, by clipping ``self`` with each half-plane of ``other``.

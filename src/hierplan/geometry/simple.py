@@ -198,6 +198,16 @@ class SimplePolygon:
         v.setflags(write=False)
         return cls(vertices=v, pieces=tuple(pieces))
 
+    def translated(self, dx: float, dy: float) -> SimplePolygon:
+        """The polygon and its pieces moved by (``dx``, ``dy``) m (rigidly; no re-validation)."""
+        if dx == 0.0 and dy == 0.0:
+            return self
+        if self.convex:
+            return SimplePolygon.from_convex(self.pieces[0].translated(dx, dy))
+        v = self.vertices + np.array([dx, dy])
+        v.setflags(write=False)
+        return SimplePolygon(vertices=v, pieces=tuple(p.translated(dx, dy) for p in self.pieces))
+
     @property
     def convex(self) -> bool:
         """Whether the polygon is one convex piece."""
