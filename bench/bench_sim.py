@@ -1,6 +1,7 @@
 """Benchmark: the lockstep whole-stack simulator's speed, and sweeps over fresh random worlds.
 
-Speed: simulated seconds per CPU second of this process (one core), on fresh random worlds of
+Speed: simulated seconds per CPU second of this process (one core; after the process's one
+solver warm-up, as a sweep's workers run), on fresh random worlds of
 6, 12 and 25 obstacles, with the camera rendered and localised (``camera=True``) and with
 ground truth plus the noise model. Sweeps: ``./hierplan sweep`` semantics over N fresh random
 worlds per mode (known and unknown map) with J processes: success, collisions, wheel bounds,
@@ -21,7 +22,7 @@ import time
 from typing import Any
 
 from hierplan.runtime.env import workspace_root
-from hierplan.sim.lockstep import SimConfig, simulate_world
+from hierplan.sim.lockstep import SimConfig, simulate_world, warm_up
 from hierplan.sim.sweep import (
     SweepOptions,
     format_progress,
@@ -38,6 +39,8 @@ OUT = workspace_root() / "out" / "bench" / "sim.json"
 def speed(n: int, seed: int) -> dict[str, Any]:
     """Real-time factors (simulated s / CPU s, one process) per mode over ``n`` worlds."""
     out: dict[str, Any] = {}
+    # The solver structures are built once per process (as in a sweep's parent): not counted.
+    warm_up(random_world(6, seed), SimConfig(seed=seed))
     for camera in (False, True):
         factors, rows = [], []
         for i in range(n):
