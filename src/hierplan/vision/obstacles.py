@@ -299,6 +299,10 @@ class ObstacleDetector:
         self._pairs = np.empty((h - 1, w), np.uint8)
         self._blocks = np.empty((h - 1, w - 1), np.uint8)
         self._ref_mask: ImageU8 | None = None
+        # The robot's disc and ring (top row, left column, mask) in this and the reference
+        # frame, where the edge level is the robot's.
+        self._robot_disc: tuple[int, int, ImageU8] | None = None
+        self._ref_disc: tuple[int, int, ImageU8] | None = None
         self._ref_groups: list[tuple[ConvexPolygon, ...]] = []
 
     def _edge_mask(
@@ -322,6 +326,7 @@ class ObstacleDetector:
             dst=self._thr,
             interpolation=cv2.INTER_LINEAR,
         )
+        self._robot_disc = None
         if robot_px is not None:
             # The robot's grey top is dark at the edge level: around it a darker level.
             w, h = size
@@ -338,6 +343,7 @@ class ObstacleDetector:
                 # Inside the robot's top (less the pose's error) nothing is an obstacle.
                 cv2.circle(near, centre, round(self._robot_in_px * 16), 0, -1, cv2.LINE_8, 4)
                 np.copyto(thr[v0:v1, u0:u1], near, where=disc > 0)
+                self._robot_disc = (v0, u0, disc)
         m = cv2.compare(v, thr, cv2.CMP_LT)
         if self._roi is not None:
             m = cv2.bitwise_and(m, self._roi, dst=m)
@@ -378,11 +384,18 @@ class ObstacleDetector:
         return self._regions(self._edge_mask(image, channels, robot_px))
 
     def _unchanged(self, mask: ImageU8) -> bool:
-        """Whether no 2 x 2 block of ``mask`` differs from the reference mask."""
+        """Whether no 2 x 2 block of ``mask`` differs from the reference mask outside the
+        robot's top and ring in either frame (where the robot, not an obstacle, changes the
+        level: an obstacle reaching in there reaches beyond it too)."""
         ref = self._ref_mask
         if ref is None:
             return False
         d = cv2.bitwise_xor(mask, ref, dst=self._diff)
+        for disc in (self._robot_disc, self._ref_disc):
+            if disc is not None:
+                v0, u0, m = disc
+                view = d[v0 : v0 + m.shape[0], u0 : u0 + m.shape[1]]
+                view[m > 0] = 0
         pairs = cv2.bitwise_and(d[:-1, :], d[1:, :], dst=self._pairs)  # a pixel and the one below
         blocks = cv2.bitwise_and(pairs[:, :-1], pairs[:, 1:], dst=self._blocks)  # ... and right
         return not cv2.hasNonZero(blocks)
@@ -594,6 +607,7 @@ class ObstacleDetector:
         found = [tuple(p for p, _ in sorted(ps, key=lambda pa: -pa[1])) for ps in groups]
         if self.reuse:
             self._ref_mask, self._ref_groups = edge, found
+            self._ref_disc = self._robot_disc
         return list(found)
 
 

@@ -495,3 +495,25 @@ def test_the_blur_is_measured_from_the_edges(world: World, blur: float) -> None:
     assert det.blur_measured is not None
     # The image's blur: the optics' and one pixel's area (variance 1/12 px^2).
     assert det.blur_measured == pytest.approx(math.hypot(blur, math.sqrt(1 / 12)), rel=0.1)
+
+
+def test_a_robot_driving_along_an_obstacle_it_touches_does_not_force_remeasuring(
+    world: World,
+) -> None:
+    """In a stream the mask changes only inside the robot's top and ring as it drives along
+    an obstacle it touches: the outlines are reused, and still hold the obstacle."""
+    cal = default_calibration(world.field_size)
+    truth = world.obstacles[0]
+    a, b = truth.vertices[0], truth.vertices[1]
+    normal = np.array([b[1] - a[1], a[0] - b[0]]) / math.dist(a, b)
+    along = (b - a) / math.dist(a, b)
+    start = (a + b) / 2.0 + normal * (world.robot.radius + 0.001)
+    render = Renderer(world, cal, RenderOptions(noise=3.0, blur=0.8))
+    rng = np.random.default_rng(4)
+    loc = Localiser(cal, track=True)
+    for k in range(12):
+        x, y = start + along * 0.003 * k
+        result = loc.process(render.render((x, y, 0.3), rng))
+        assert result.robot is not None
+        assert outside(truth, result.obstacles) <= bound(cal)
+    assert loc.obstacles.measured <= 2
