@@ -13,7 +13,10 @@ turns) come from a seeded generator, so a run repeats exactly.
 
 A step that would bring the robot disc into contact with an obstacle or the field edge is not
 taken: the robot stays at its last clear pose, every motor is stopped, and the step reports the
-collision, so motion through an obstacle is never silent.
+collision, so motion through an obstacle is never silent. Obstacles are where they are at the
+model's time (:meth:`hierplan.world.World.at`): a moving obstacle keeps to its course whatever
+the robot does, so one that runs into the robot (even a standing one) is a collision, reported
+on every step while they touch.
 
 A motor timeout switches every motor off when commands stop arriving (an emulated firmware
 watchdog; the emulator node enables it with :data:`DEFAULT_MOTOR_TIMEOUT`).
@@ -62,24 +65,33 @@ def disc_collision(
     y: float,
     radius: float | None = None,
     bounds: tuple[tuple[float, float, float], ...] | None = None,
+    t: float = 0.0,
 ) -> str | None:
     """Describe how a robot disc at (x, y) (m) touches an obstacle or the field edge, or None.
 
     ``radius`` defaults to the world's robot radius (m). Touching (distance equal to the radius)
-    counts as contact. ``bounds`` (:func:`obstacle_bounds` of ``world``) skips the exact test
-    for obstacles whose bounding circle is farther than the radius.
+    counts as contact. Obstacles are taken where they are at world time ``t`` (s); a moving one
+    is named so, with the time. ``bounds`` (:func:`obstacle_bounds` of ``world``) skips the
+    exact test for obstacles whose bounding circle is farther than the radius; it is ignored
+    when ``world`` has motions (the pieces move).
     """
     r = world.robot.radius if radius is None else radius
-    for k, (oid, poly) in enumerate(zip(world.obstacle_ids, world.obstacles, strict=True)):
+    field = world
+    if world.motions:
+        field, bounds = world.at(t), None
+    for k, (oid, poly) in enumerate(zip(field.obstacle_ids, field.obstacles, strict=True)):
         if bounds is not None:
             cx, cy, br = bounds[k]
             if math.hypot(x - cx, y - cy) - br > r:
                 continue
         dist = -poly.margin((x, y))
         if dist <= r:
-            return (
-                f"robot at ({x:.3f}, {y:.3f}) touches obstacle {oid} (clearance {dist - r:.3f} m)"
+            what = (
+                f"moving obstacle {oid} at t = {t:.2f} s"
+                if oid in world.moving_ids
+                else f"obstacle {oid}"
             )
+            return f"robot at ({x:.3f}, {y:.3f}) touches {what} (clearance {dist - r:.3f} m)"
     edge = min(x, y, world.width - x, world.height - y)
     if edge <= r:
         return f"robot at ({x:.3f}, {y:.3f}) touches the field edge (clearance {edge - r:.3f} m)"
@@ -233,7 +245,7 @@ class QwerkModel:
         vr = self._ground_speed(0.5 * (r0 + r1))
         self.time += dt
         new = step(self.pose, vl, vr, self.world.robot.wheel_separation, dt)
-        hit = disc_collision(self.world, new.x, new.y, bounds=self._bounds)
+        hit = disc_collision(self.world, new.x, new.y, bounds=self._bounds, t=self.time)
         if hit is not None:
             for m in self.motors:
                 m.stop()

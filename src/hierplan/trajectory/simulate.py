@@ -60,12 +60,17 @@ class ClosedLoopResult:
         return sum(r.state in (PlannerState.FALLBACK, PlannerState.STOPPING) for r in self.reports)
 
 
-def min_clearance(world: World, xy: ArrayLike) -> float:
+def min_clearance(world: World, xy: ArrayLike, times: ArrayLike | None = None) -> float:
     """Smallest distance (m) from any of the points ``xy`` (k x 2) to any obstacle (negative
-    inside) and to the field boundary."""
+    inside) and to the field boundary. With ``times`` (k, s of world time) each point is
+    measured against the obstacles where they are at its time (:meth:`World.at`); without,
+    against the obstacles as written."""
     pts = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
     if len(pts) == 0:
         return math.inf
+    if times is not None and world.motions:
+        ts = np.asarray(times, dtype=np.float64).reshape(-1)
+        return min(min_clearance(world.at(float(t)), p) for t, p in zip(ts, pts, strict=True))
     edge = np.minimum(np.minimum(pts[:, 0], pts[:, 1]),
                       np.minimum(world.width - pts[:, 0], world.height - pts[:, 1]))  # fmt: skip
     best = float(edge.min())
