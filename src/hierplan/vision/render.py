@@ -18,6 +18,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.special import ndtri
 
+from hierplan.motion import ObstacleMotion
 from hierplan.vision.calibration import Calibration
 from hierplan.vision.errors import VisionError
 from hierplan.vision.scene import BGR, MarkerSpec, SceneStyle
@@ -70,11 +71,13 @@ def _disc(cx: float, cy: float, r: float, n: int = 48) -> NDArray[np.float64]:
 
 
 class Renderer:
-    """Renders a world's field as seen through ``calibration``, with the robot at any pose.
+    """Renders a world's field as seen through ``calibration``, with the robot at any pose and
+    the obstacles where they are at the frame's world time ``t`` (:meth:`World.at`).
 
-    The static layer (floor and obstacles) is drawn once; each frame only redraws the robot's
-    neighbourhood, so a 320 x 240 frame takes about half a millisecond, 1.8 ms with noise 2 and
-    blur 0.7 (CPU, this machine).
+    The static layer (floor and the obstacles that stand still from t = 0) is drawn once; each
+    frame only redraws the neighbourhood of the robot and of the moving (or later appearing)
+    obstacles, so a 320 x 240 frame of a static world takes about half a millisecond, 1.8 ms
+    with noise 2 and blur 0.7 (CPU, this machine).
     """
 
     def __init__(
@@ -104,8 +107,13 @@ class Renderer:
         big[:] = self.style.surround_bgr
         fw, fh = world.field_size
         self._fill(big, [(0, 0), (fw, 0), (fw, fh), (0, fh)], self.style.floor_bgr)
-        for poly in world.outlines:  # any simple polygon: fillPoly fills concave loops
-            self._fill(big, poly.vertices, self.style.obstacle_bgr)
+        motions = world.motions or tuple(ObstacleMotion() for _ in world.outlines)
+        for poly, m in zip(world.outlines, motions, strict=True):
+            if m.static:  # any simple polygon: fillPoly fills concave loops
+                self._fill(big, poly.vertices, self.style.obstacle_bgr)
+        #: Whether any obstacle moves or appears: then each frame redraws them at its time.
+        self._dynamic = any(not m.static for m in motions)
+        self._motions = motions
         self._big = big
         self._static = np.asarray(cv2.resize(big, (w, h), interpolation=cv2.INTER_AREA), np.uint8)
         # Lighting gain: linear ramp from 1 - lighting to 1 + lighting across the image.
@@ -138,48 +146,70 @@ class Renderer:
         pts -= np.array(offset, dtype=np.int32) * (1 << _SHIFT)
         cv2.fillPoly(img, [pts], tuple(int(c) for c in color), cv2.LINE_8, _SHIFT)
 
-    def clean(self, pose: Sequence[float] | None) -> ImageU8:
+    def clean(self, pose: Sequence[float] | None, t: float = 0.0) -> ImageU8:
         """The noise-free, blur-free, evenly lit frame with the robot at ``pose`` (x, y, theta;
-        ``None``: no robot in view)."""
+        ``None``: no robot in view) and the obstacles where they are at world time ``t`` (s).
+
+        Raises:
+            VisionError: the pose or ``t`` is not finite.
+        """
         out = self._static.copy()
-        if pose is None:
+        if not math.isfinite(t):
+            raise VisionError(f"frame time must be finite, got {t!r}")
+        shapes: list[tuple[NDArray[np.float64], BGR]] = []
+        if self._dynamic:
+            for poly, m in zip(self.world.outlines, self._motions, strict=True):
+                if not m.static and m.present(t):
+                    moved = poly.vertices + np.asarray(m.offset(t))
+                    shapes.append((moved, self.style.obstacle_bgr))
+        if pose is not None:
+            x, y, th = (float(c) for c in pose)
+            if not all(math.isfinite(c) for c in (x, y, th)):
+                raise VisionError(f"robot pose must be finite, got {tuple(pose)!r}")
+            body = _disc(x, y, self.body_radius)
+            with np.errstate(over="ignore", invalid="ignore"):
+                seen = bool(np.isfinite(self.calibration.world_to_pixel(body)).all())
+            if seen:  # else so far from the field that no pixel sees it
+                mk = self.markers
+                c, sn = math.cos(th), math.sin(th)
+                half = mk.spacing / 2.0
+                r = mk.diameter / 2.0
+                shapes.append((body, self.style.body_bgr))
+                shapes.append((_disc(x + half * c, y + half * sn, r), mk.front_bgr))
+                shapes.append((_disc(x - half * c, y - half * sn, r), mk.rear_bgr))
+        if not shapes:
             return out
-        x, y, th = (float(c) for c in pose)
-        if not all(math.isfinite(c) for c in (x, y, th)):
-            raise VisionError(f"robot pose must be finite, got {tuple(pose)!r}")
         w, h = self.calibration.image_size
         s = self._s
-        body = _disc(x, y, self.body_radius)
-        with np.errstate(over="ignore", invalid="ignore"):
-            uv = self.calibration.world_to_pixel(body)
-        if not np.isfinite(uv).all():
-            return out  # so far from the field that no pixel sees it
+        uv = self.calibration.world_to_pixel(np.vstack([xy for xy, _ in shapes]))
         u0 = max(math.floor(uv[:, 0].min()) - 2, 0)
         v0 = max(math.floor(uv[:, 1].min()) - 2, 0)
         u1 = min(math.ceil(uv[:, 0].max()) + 3, w)
         v1 = min(math.ceil(uv[:, 1].max()) + 3, h)
         if u1 <= u0 or v1 <= v0:
-            return out  # the robot is entirely outside the image
+            return out  # everything drawn is outside the image
         patch = self._big[v0 * s : v1 * s, u0 * s : u1 * s].copy()
         off = (u0 * s, v0 * s)
-        m = self.markers
-        self._fill(patch, body, self.style.body_bgr, off)
-        c, sn = math.cos(th), math.sin(th)
-        half = m.spacing / 2.0
-        r = m.diameter / 2.0
-        self._fill(patch, _disc(x + half * c, y + half * sn, r), m.front_bgr, off)
-        self._fill(patch, _disc(x - half * c, y - half * sn, r), m.rear_bgr, off)
+        for xy, color in shapes:  # obstacles first, the robot on top
+            self._fill(patch, xy, color, off)
         out[v0:v1, u0:u1] = cv2.resize(patch, (u1 - u0, v1 - v0), interpolation=cv2.INTER_AREA)
         return out
 
     def render(
-        self, pose: Sequence[float] | None, rng: np.random.Generator | None = None
+        self,
+        pose: Sequence[float] | None,
+        rng: np.random.Generator | None = None,
+        t: float = 0.0,
     ) -> ImageU8:
-        """A camera frame with the robot at ``pose`` (or none), degraded per the options.
+        """A camera frame with the robot at ``pose`` (or none) and the obstacles at world time
+        ``t`` (s), degraded per the options.
 
         ``rng`` draws the noise (pass a seeded generator for reproducible frames).
+
+        Raises:
+            VisionError: the pose or ``t`` is not finite.
         """
-        img = self.clean(pose)
+        img = self.clean(pose, t)
         o = self.options
         if o.lighting == 0 and o.blur == 0 and o.noise == 0:
             return img
@@ -208,7 +238,9 @@ def render_frame(
     options: RenderOptions | None = None,
     markers: MarkerSpec | None = None,
     seed: int | None = None,
+    t: float = 0.0,
 ) -> ImageU8:
-    """One frame of ``world`` with the robot at ``pose`` (see :class:`Renderer`)."""
+    """One frame of ``world`` with the robot at ``pose`` and the obstacles at world time ``t``
+    (s; see :class:`Renderer`)."""
     r = Renderer(world, calibration, options, markers)
-    return r.render(pose, np.random.default_rng(seed))
+    return r.render(pose, np.random.default_rng(seed), t)
