@@ -315,7 +315,10 @@ _TIP_SIGMAS = 0.674
 #: contour passes: 0.8 measured on a blurred corner, rounded up.
 _BLUNT_SIGMAS = 1.0
 #: Fitted lines closer to parallel than this (rad) are taken for a bar's two sides, not a tip.
-_SHARPEST = math.radians(15.0)
+_SHARPEST = math.radians(10.0)
+#: The sharpest tip allowed for (rad): a run's recess is never taken larger than this
+#: wedge's (fitted lines of a bar's end can meet at any small angle).
+_SHARPEST_TIP = math.radians(20.0)
 
 
 def _tip(
@@ -354,7 +357,7 @@ def _tip(
     half = 0.5 * min(_angle(n0, n1), math.pi)
     if convex and 2.0 * half < _SHARPEST:
         return None  # two edges of a thin bar, not a tip: keep its end
-    recess = _TIP_SIGMAS * blur_px / max(math.sin(half), 0.05)
+    recess = _TIP_SIGMAS * blur_px / math.sin(max(half, 0.5 * _SHARPEST_TIP))
     zone = 2.0 * blur_px / max(math.sin(min(2 * half, math.pi / 2)), 0.05)
     if float(np.hypot(*(pts - x).T).max()) > zone + recess + 1.0:
         return None  # not a corner's rounding: a feature of its own
