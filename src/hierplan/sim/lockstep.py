@@ -9,7 +9,12 @@ One discrete-event loop on simulated time drives the same objects the nodes driv
   (:class:`~hierplan.vision.render.Renderer`, webcam-like noise and blur) and localised by the
   localiser's executive (:class:`~hierplan.vision.executive.LocaliserExecutive`), which also
   publishes the obstacle map as the node does; without it the pose is the ground truth plus
-  Gaussian noise (``pose_noise``) and the map is the world's obstacles;
+  Gaussian noise (``pose_noise``) and the map is the world's obstacles present at t = 0, where
+  they are then (:meth:`~hierplan.world.World.at`), handed over once: the planners treat every
+  obstacle as static, so with ground truth they never learn that one moved or appeared;
+- moving obstacles (:mod:`hierplan.motion`) on simulated time: the physics collides the robot
+  with them where they are at its time, the camera renders them at the frame's time, and the
+  clearance of each sample is measured against them at the sample's time;
 - the global executive (:class:`~hierplan.planning.executive.GlobalExecutive`, ``known`` or
   ``unknown`` planner) and the mid-level follower (:class:`~hierplan.trajectory.Follower`),
   with the node defaults;
@@ -215,7 +220,8 @@ def simulate_world(world: World, config: SimConfig | None = None) -> SimRun:
     run.wall_time = time.perf_counter() - wall0
     if run.samples:
         xy = np.array([(s.x, s.y) for s in run.samples])
-        run.min_clearance = float(min_clearance(world, xy)) - world.robot.radius
+        times = [s.t for s in run.samples]
+        run.min_clearance = float(min_clearance(world, xy, times)) - world.robot.radius
     return run
 
 
@@ -226,7 +232,8 @@ def _run(world: World, cfg: SimConfig, run: SimRun) -> None:
     r = world.robot
     camera = _Camera(world, cfg, rng) if cfg.camera else None
     if camera is None:
-        stack.deliver(gex.on_obstacles(list(world.obstacles), list(world.obstacle_ids), 0.0))
+        known = world.at(0.0)
+        stack.deliver(gex.on_obstacles(list(known.obstacles), list(known.obstacle_ids), 0.0))
     straight = math.dist(world.start[:2], world.goal)
     t_max = cfg.t_max if cfg.t_max is not None else 3.0 * straight / r.max_wheel_speed + 60.0
     period = follower.config.rhc.period
@@ -391,7 +398,7 @@ class _Camera:
     def frame(
         self, truth: tuple[float, float, float], now: float
     ) -> tuple[tuple[float, float, float] | None, tuple[list[Any], list[int], float] | None]:
-        out = self.executive.on_frame(self.renderer.render(truth, self.rng), now)
+        out = self.executive.on_frame(self.renderer.render(truth, self.rng, now), now)
         pose = None if out.pose is None else (out.pose.x, out.pose.y, out.pose.theta)
         obstacles = None
         if out.obstacles is not None:
