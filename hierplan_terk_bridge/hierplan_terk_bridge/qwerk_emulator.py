@@ -6,7 +6,9 @@ object identity ``identity``. Each received MotorCommand sets the motor targets 
 the robot by the TeRK kinematics (paper Eqs. 6-8) with optional wheel noise and slip, starting at
 the world's start pose. A command out of range for the configured limits is not applied and is
 reported as INVALID_INPUT. A step that would make the robot disc touch an obstacle or the field
-edge is not taken: the motors stop and COLLISION is reported.
+edge is not taken: the motors stop and COLLISION is reported. Moving obstacles of the world
+(:mod:`hierplan.motion`) move on the physics time (world time 0 at the physics start), so they
+keep pace with ``time_scale``; one that runs into the robot is a COLLISION too.
 
 Stopping without a commander: the motors are switched off when the Ice connection that sent the
 latest command closes (its client exited or was killed, or it was silent for the Ice ACM
@@ -20,7 +22,8 @@ and stamps its messages with that time.
 
 Publishes: ``ground_truth_pose`` (PoseStamped, frame map, ``rate`` Hz of simulated time),
 ``applied_wheel_speeds`` (WheelSpeeds: the motors' actual rim speeds), ``planner_status``,
-``/clock`` (only when ``time_scale`` != 1). With ``command_log`` set, every received command is
+``world_epoch`` (builtin_interfaces/Time, latched: the stamp of world time 0, so the sim camera
+draws a moving obstacle at ``stamp - epoch``), ``/clock`` (only when ``time_scale`` != 1). With ``command_log`` set, every received command is
 appended to that file as one JSON line (receipt wall time, fields, problems found).
 """
 
@@ -50,7 +53,7 @@ from rosgraph_msgs.msg import Clock
 from hierplan.errors import HierplanError
 from hierplan.ros.convert import pose_stamped
 from hierplan.ros.node import StatusPublisher, run_node
-from hierplan.ros.qos import POSE
+from hierplan.ros.qos import LATCHED, POSE
 from hierplan.terk import (
     DEFAULT_ACCELERATION,
     DEFAULT_IDENTITY,
@@ -193,6 +196,7 @@ class QwerkEmulator(Node):
         self._clock_pub = (
             self.create_publisher(Clock, "/clock", 10) if self._time_scale != 1.0 else None
         )
+        self._epoch_pub = self.create_publisher(TimeMsg, "world_epoch", LATCHED)
 
         self._stop = threading.Event()
         self._server = MotorServer(
@@ -203,6 +207,8 @@ class QwerkEmulator(Node):
             on_close=self._on_link_closed,
         )
         self._thread = threading.Thread(target=self._run, name="qwerk_physics", daemon=True)
+        self._epoch = time.time()  # simulated time starts at the wall time of start
+        self._epoch_pub.publish(_stamp(self._epoch))
         self._thread.start()
         self.get_logger().info(
             f"serving {p('identity').value} on tcp -h {self._server.host} -p {self._server.port}, "
@@ -276,7 +282,7 @@ class QwerkEmulator(Node):
         rate degrades. More than 1 s of simulated time behind, the backlog is dropped (warned).
         """
         dt, scale = self._dt, self._time_scale
-        sim_base = time.time()  # simulated time starts at the wall time of start
+        sim_base = self._epoch
         wall0 = time.monotonic()
         steps = 0
         batch = max(1, round(0.1 / dt))  # at most 0.1 s of simulated time per publish

@@ -4,7 +4,9 @@ Renders the field of ``world_file`` (path or bundled name) through the default s
 calibration (looking down, optional ``perspective`` tilt) or ``calibration_file``, with the
 robot at the latest ``ground_truth_pose``, at ``rate`` Hz of the node clock (so it follows
 ``use_sim_time``), and publishes ``sensor_msgs/Image`` (bgr8) on ``image_raw`` (QoS SENSOR)
-stamped with the render time. Until a ground-truth pose arrives it renders the empty field
+stamped with the render time. Moving obstacles are drawn where they are at the frame's world
+time, its stamp less the emulator's latched ``world_epoch`` (until that arrives: at world
+time 0). Until a ground-truth pose arrives it renders the empty field
 (no robot) and reports NO_POSE on ``planner_status``; a ground-truth pose that is not finite
 or not in frame ``map`` is ignored and reported as INVALID_INPUT.
 
@@ -23,6 +25,7 @@ import threading
 from typing import Any
 
 import numpy as np
+from builtin_interfaces.msg import Time as TimeMsg
 from geometry_msgs.msg import PoseStamped
 from rcl_interfaces.msg import (
     FloatingPointRange,
@@ -38,7 +41,7 @@ from hierplan.errors import HierplanError
 from hierplan.faults import MAX_DELAY, FrameFaults
 from hierplan.ros.convert import pose_to_xytheta
 from hierplan.ros.node import StatusPublisher, run_node
-from hierplan.ros.qos import POSE, SENSOR
+from hierplan.ros.qos import LATCHED, POSE, SENSOR
 from hierplan.vision import (
     MarkerSpec,
     Renderer,
@@ -141,8 +144,10 @@ class SimCamera(Node):
         )
         self._lock = threading.Lock()
         self._pose: tuple[float, float, float] | None = None
+        self._epoch: float | None = None
         self._pub = self.create_publisher(Image, "image_raw", SENSOR)
         self.create_subscription(PoseStamped, "ground_truth_pose", self._on_pose, POSE)
+        self.create_subscription(TimeMsg, "world_epoch", self._on_epoch, LATCHED)
         self._timer = self.create_timer(1.0 / p("rate").value, self._tick)
         self._status.set(
             PlannerStatus.NO_POSE, "no ground_truth_pose yet: rendering the field without robot"
@@ -189,11 +194,16 @@ class SimCamera(Node):
             self._pose = (x, y, th)
         self._status.set(PlannerStatus.OK, "rendering")
 
+    def _on_epoch(self, msg: TimeMsg) -> None:
+        with self._lock:
+            self._epoch = msg.sec + msg.nanosec * 1e-9
+
     def _tick(self) -> None:
         with self._lock:
-            pose = self._pose
+            pose, epoch = self._pose, self._epoch
         now = self.get_clock().now()
-        img = self._renderer.render(pose, self._rng)
+        world_time = 0.0 if epoch is None else max(now.nanoseconds * 1e-9 - epoch, 0.0)
+        img = self._renderer.render(pose, self._rng, world_time)
         with self._lock:
             self._faults.offer(now.nanoseconds * 1e-9, now.to_msg(), image_to_buffer(img))
             due = self._faults.due(now.nanoseconds * 1e-9)

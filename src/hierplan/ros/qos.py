@@ -68,4 +68,5 @@ TOPIC_QOS: dict[str, QoSProfile] = {
     "trajectory": TRAJECTORY,
     "wheel_speeds": COMMAND,
     "planner_status": STATUS,
+    "world_epoch": LATCHED,
 }
