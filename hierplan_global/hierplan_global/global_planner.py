@@ -8,8 +8,10 @@ Inputs: ``obstacles`` (hierplan_msgs/ObstacleArray, LATCHED), ``robot_pose`` (Po
 POSE), ``goal_pose`` (PoseStamped, LATCHED), ``replan_request`` (hierplan_msgs/PlannerStatus,
 COMMAND: a stuck follower), all in frame ``map`` (another frame is refused, INVALID_INPUT).
 With ``world_file`` (a path or a bundled world name) the field, the bare robot, obstacles,
-start and goal come from that static map; the topics still override them. Without it nothing
-is planned before the first ``obstacles`` message (status NO_PLAN "waiting for obstacles").
+start and goal come from that static map (with moving obstacles: the field at world time 0,
+the obstacles present then, where they are then); the topics still override them. Without it
+nothing is planned before the first ``obstacles`` message (status NO_PLAN "waiting for
+obstacles").
 
 Outputs: ``feasible_sets`` (hierplan_msgs/FeasibleSetArray, LATCHED), ``global_path``
 (nav_msgs/Path), ``feasible_set_markers`` (visualization_msgs/MarkerArray) and
@@ -145,7 +147,7 @@ class GlobalPlannerNode(Node):
         world_file = str(self._p("world_file"))
         if world_file:
             try:
-                self._world = load_world(world_file)
+                self._world = load_world(world_file).at(0.0)
                 self.get_logger().info(
                     f"static map {self._world.name!r}: {len(self._world.obstacles)} obstacles"
                 )

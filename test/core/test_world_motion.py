@@ -109,3 +109,16 @@ def test_check_world_names_the_bad_motion_with_exit_2(tmp_path: Path) -> None:
     )
     assert r.returncode == 2
     assert "obstacles[1].motion.patrol.path: needs at least 2 points, got 1" in r.stderr
+
+
+def test_check_world_summarises_the_moving_obstacles_of_the_bundled_moving_field() -> None:
+    r = subprocess.run(
+        [str(REPO / "hierplan"), "check-world", "moving_field"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert r.returncode == 0, r.stderr
+    assert (
+        "moving obstacles: 1 patrol, 1 velocity, 1 waypoints; 1 appearing after t = 0" in r.stdout
+    )

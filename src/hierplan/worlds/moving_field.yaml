@@ -1,8 +1,9 @@
 # Moving obstacles: the paper's 12 ft x 8 ft field and robot with three of its standing
-# obstacles, and four that move or appear (issue 15). SI units: m, s, m/s.
-# An obstacle written as a mapping has its outline where it is when it appears (appear_at,
-# default 0 s) and a motion translating it from there (it never turns). The planners still
-# treat every obstacle as static: with ground truth they are given the field at t = 0.
+# obstacles, and four that move or appear (issue 15), all off the robot's straight route to the
+# goal, so the planners, which still treat every obstacle as static (with ground truth they are
+# given the field at t = 0), get there. An obstacle written as a mapping has its outline where it
+# is when it appears (appear_at, default 0 s) and a motion translating it from there (it never
+# turns). SI units: m, s, m/s.
 name: moving_field
 field: [3.6576, 2.4384]
 robot: {radius: 0.09, wheel_radius: 0.0254, wheel_separation: 0.1397,
@@ -13,12 +14,12 @@ obstacles:
   - [[0.9, 1.16], [0.79, 1.22], [0.72, 1.44], [0.96, 1.58]]
   - [[1.25, 0.35], [1.75, 0.30], [1.80, 0.75], [1.35, 0.85]]
   - [[2.55, 1.55], [3.05, 1.40], [3.20, 1.75], [2.75, 2.00]]
-  # A cart shuttling along y = 0.7 between x = 0.4 and 1.05 (its centre follows the path).
-  - outline: [[0.32, 0.62], [0.48, 0.62], [0.48, 0.78], [0.32, 0.78]]
-    motion: {patrol: {path: [[0.4, 0.7], [1.05, 0.7]], speed: 0.05}}
-  # A block crossing the field along x 1.95-2.2 at 6 cm/s, bouncing off the long edges.
-  - outline: [[1.95, 0.1], [2.2, 0.1], [2.2, 0.3], [1.95, 0.3]]
-    motion: {velocity: [0.0, 0.06]}
+  # A cart driving round a 0.5 m square loop in the lower right (its centre follows the path).
+  - outline: [[2.32, 0.42], [2.48, 0.42], [2.48, 0.58], [2.32, 0.58]]
+    motion: {patrol: {path: [[2.4, 0.5], [2.9, 0.5], [2.9, 1.0], [2.4, 1.0]], speed: 0.05}}
+  # A low block running along the bottom edge at 8 cm/s, bouncing off the side edges.
+  - outline: [[1.0, 0.0], [1.3, 0.0], [1.3, 0.1], [1.0, 0.1]]
+    motion: {velocity: [0.08, 0.0]}
   # A box pushed from y 0.3 to y 1.1 between t = 10 s and 40 s, then left there.
   - outline: [[3.1, 0.2], [3.3, 0.2], [3.3, 0.4], [3.1, 0.4]]
     motion: {waypoints: [[10.0, 3.2, 0.3], [40.0, 3.2, 1.1]]}

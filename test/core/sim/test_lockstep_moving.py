@@ -1,7 +1,8 @@
 """The lockstep simulator runs moving obstacles on simulated time: a slow obstacle crossing
 toward the robot's lane but turning back short of it leaves the run to the goal, clear of it at
 every sample where it was then; and one driven into a robot that stands still (its goal walled
-off) ends the run as a collision naming that obstacle."""
+off) ends the run as a collision naming that obstacle. The bundled moving_field is driven to
+its goal."""
 
 from __future__ import annotations
 
@@ -11,7 +12,7 @@ import numpy as np
 import pytest
 
 from hierplan.sim.lockstep import SimConfig, simulate_world
-from hierplan.world import World, parse_world
+from hierplan.world import World, load_world, parse_world
 
 ROBOT = {"radius": 0.09, "wheel_radius": 0.0254, "wheel_separation": 0.1397,
          "max_wheel_speed": 0.1524, "min_wheel_speed": 0.0}  # fmt: skip
@@ -68,3 +69,14 @@ def test_an_obstacle_driven_into_a_robot_standing_still_is_a_collision_naming_it
     assert np.abs(xy - [0.6, 0.6]).max() < 1e-9  # it never moved
     # The robot's last clear pose, within one physics step of the block's travel (1 mm).
     assert run.min_clearance < 0.002
+
+
+def test_the_bundled_moving_field_reaches_the_goal_clear_of_every_obstacle_at_every_sample() -> (
+    None
+):
+    world = load_world("moving_field")
+    assert world.moving_ids
+    assert any(m.appear_at > 0 for m in world.motions)
+    run = simulate_world(world, SimConfig(seed=1))
+    assert run.outcome == "goal", run.reason
+    assert run.min_clearance > 0.0  # measured at each sample's time

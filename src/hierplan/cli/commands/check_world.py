@@ -49,6 +49,15 @@ def run(args: argparse.Namespace) -> int:
         f"  obstacles: {len(world.outlines)} polygons ({concave} non-convex; "
         f"{len(world.obstacles)} convex pieces) covering {area:.4f} m^2"
     )
+    if world.motions:
+        kinds: dict[str, int] = {}
+        for m in world.motions:
+            if m.motion is not None:
+                name = next(iter(m.motion.to_dict()))  # the world file's key
+                kinds[name] = kinds.get(name, 0) + 1
+        later = sum(m.appear_at > 0 for m in world.motions)
+        moving = ", ".join(f"{n} {k}" for k, n in sorted(kinds.items())) or "none"
+        print(f"  moving obstacles: {moving}; {later} appearing after t = 0")
     if world.unknown is not None:
         u = world.unknown
         print(
