@@ -54,7 +54,7 @@ def point_speed(track: ArrayLike, half_track: float) -> np.ndarray:
     dt = np.diff(a[:, 0])
     ds = np.hypot(np.diff(a[:, 1]), np.diff(a[:, 2]))
     dth = np.abs(np.angle(np.exp(1j * np.diff(a[:, 3]))))
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         v = np.where(dt > 0, (ds + dth * half_track) / np.where(dt > 0, dt, 1.0), 0.0)
     return np.asarray(v, dtype=np.float64)
 
@@ -91,6 +91,7 @@ def measure_fault(
     if len(after) == 0:
         return FaultMeasures(None, 0.0, None, None, None)
     speed = point_speed(after, 0.5 * world.robot.wheel_separation)
+    speed[~np.isfinite(speed)] = np.inf  # an interval that cannot be measured is not a rest
     t = after[:, 0]
     rest_start: int | None = None  # index into after
     i = 0

@@ -195,6 +195,17 @@ class FaultRig:
         now = time.time()
         row = (t, msg.pose.position.x, msg.pose.position.y, th, now)
         with self._lock:
+            if self._gt and "ground_truth_pose" in self._publishers:
+                # While this process itself publishes hostile ground truth, keep only samples
+                # that continue the emulator's track (newer, finite, within 5 cm).
+                p = self._gt[-1]
+                if not (
+                    all(math.isfinite(v) for v in row[:4])
+                    and msg.header.frame_id == "map"
+                    and 0.0 < t - p[0] < 1.0
+                    and math.hypot(row[1] - p[1], row[2] - p[2]) < 0.05
+                ):
+                    return
             if self._gt:
                 p = self._gt[-1]
                 dt = t - p[0]

@@ -152,8 +152,11 @@ def _image(world: World, now: float, rng: np.random.Generator, kind: str, huge: 
             w = h = 0
         elif choice == 1:  # an encoding nobody reads
             enc = str(rng.choice(["yuv422", "32FC1", "nonsense", ""]))
-        elif choice == 2:  # a size that disagrees with the data
+        elif choice == 2:  # a size that disagrees with the data (sent for 320 x 240)
             w, h = int(rng.integers(1, 5000)), int(rng.integers(1, 5000))
+            m.width, m.height, m.encoding, m.is_bigendian, m.step = w, h, enc, 0, w * ch
+            m.data = array.array("B", bytes(320 * 240 * ch))
+            return m
         elif choice == 3:
             w, h = 1, 1
     m.width, m.height, m.encoding, m.is_bigendian = w, h, enc, 0

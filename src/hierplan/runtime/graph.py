@@ -26,6 +26,7 @@ from hierplan.runtime.procman import NodeSpec, ros_node_spec
 from hierplan.world import BUNDLED_WORLDS, SAFETY_MARGIN, World, WorldError, load_world
 
 __all__ = [
+    "DDS_ENV",
     "DDS_PROFILE",
     "DEFAULT_GRID",
     "NODE_PACKAGES",
@@ -58,13 +59,18 @@ STOP_GROUPS: dict[str, int] = {
 }
 
 
-#: The Fast DDS participant profile every node of the graph loads (unless the user's environment
-#: names one in ``FASTRTPS_DEFAULT_PROFILES_FILE``): a 5 s lease announced every 1 s, so a node
-#: killed with SIGKILL is forgotten with its publishers within about 5 s, not Fast DDS's default
-#: 20 s; until then one-publisher rules (the bridge's one commander, the rhc_planner's one
-#: global planner) count the dead process's publisher and refuse a restarted one.
+#: The Fast DDS profiles every node of the graph loads (unless the user's environment names a
+#: file in ``FASTRTPS_DEFAULT_PROFILES_FILE``). A 5 s participant lease announced every 1 s: a
+#: node killed with SIGKILL is forgotten with its publishers within about 5 s, not Fast DDS's
+#: default 20 s; until then one-publisher rules (the bridge's one commander, the rhc_planner's
+#: one global planner) count the dead process's publisher and refuse a restarted one. Dynamic
+#: history memory for readers and writers: a huge message's payload is freed when it leaves
+#: the history instead of staying reserved in every slot (rmw_fastrtps's default), which let
+#: oversized images grow the localiser by hundreds of MB.
 DDS_PROFILE = Path(__file__).with_name("fastdds_graph.xml")
 DDS_PROFILE_VAR = "FASTRTPS_DEFAULT_PROFILES_FILE"
+#: The environment that loads :data:`DDS_PROFILE` (the XML's memory policy needs the second).
+DDS_ENV = {DDS_PROFILE_VAR: str(DDS_PROFILE), "RMW_FASTRTPS_USE_QOS_FROM_XML": "1"}
 
 
 def free_port(host: str = "127.0.0.1") -> int:
@@ -221,6 +227,6 @@ def scenario_graph(cfg: GraphConfig, root: Path | None = None) -> list[NodeSpec]
         p.update(cfg.params.get(name, {}))
         spec = ros_node_spec(name, package, executable, p, stop_group=STOP_GROUPS[name], root=root)
         if DDS_PROFILE_VAR not in os.environ:
-            spec = dataclasses.replace(spec, env={DDS_PROFILE_VAR: str(DDS_PROFILE)})
+            spec = dataclasses.replace(spec, env=dict(DDS_ENV))
         specs.append(spec)
     return specs

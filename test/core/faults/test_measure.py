@@ -78,3 +78,11 @@ def test_the_rest_at_the_goal_is_the_end_of_the_run_not_a_stop() -> None:
     m = measure_fault(a, world, t_fault=1.0, goal_tolerance=0.05)
     assert m.stop_time is None
     assert measure_fault(a, world, t_fault=1.0).stop_time == pytest.approx(1.0, abs=0.011)
+
+
+def test_a_track_with_a_non_finite_sample_is_measured_and_that_interval_is_motion() -> None:
+    a = track([(2.0, 0.1), (2.0, 0.0)])
+    a[150, 1] = np.nan
+    a[160, 2] = 1e308
+    m = measure_fault(a, WORLD, t_fault=1.0)
+    assert m.stop_time == pytest.approx(1.0, abs=0.011)

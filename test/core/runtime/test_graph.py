@@ -170,11 +170,13 @@ def test_every_node_loads_the_short_lease_dds_profile_unless_the_user_names_one(
 ) -> None:
     import xml.etree.ElementTree as ET
 
-    from hierplan.runtime.graph import DDS_PROFILE
+    from hierplan.runtime.graph import DDS_ENV, DDS_PROFILE
 
     monkeypatch.delenv("FASTRTPS_DEFAULT_PROFILES_FILE", raising=False)
     specs = scenario_graph(GraphConfig(ice_port=12345), root=tmp_path)
-    assert {s.env["FASTRTPS_DEFAULT_PROFILES_FILE"] for s in specs} == {str(DDS_PROFILE)}
+    assert all(s.env == DDS_ENV for s in specs)
+    assert DDS_ENV["FASTRTPS_DEFAULT_PROFILES_FILE"] == str(DDS_PROFILE)
+    assert DDS_ENV["RMW_FASTRTPS_USE_QOS_FROM_XML"] == "1"
     ns = {"f": "http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles"}
     part = ET.parse(DDS_PROFILE).getroot().find("f:participant", ns)
     assert part is not None
@@ -182,6 +184,10 @@ def test_every_node_loads_the_short_lease_dds_profile_unless_the_user_names_one(
     lease = part.find("f:rtps/f:builtin/f:discovery_config/f:leaseDuration/f:sec", ns)
     assert lease is not None
     assert lease.text == "5"
+    for kind in ("data_reader", "data_writer"):
+        memory = ET.parse(DDS_PROFILE).getroot().find(f"f:{kind}/f:historyMemoryPolicy", ns)
+        assert memory is not None
+        assert memory.text == "DYNAMIC"
     monkeypatch.setenv("FASTRTPS_DEFAULT_PROFILES_FILE", str(tmp_path / "mine.xml"))
     specs = scenario_graph(GraphConfig(ice_port=12345), root=tmp_path)
-    assert all("FASTRTPS_DEFAULT_PROFILES_FILE" not in s.env for s in specs)
+    assert all(not s.env for s in specs)
