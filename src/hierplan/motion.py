@@ -39,10 +39,17 @@ Vec = tuple[float, float]
 
 
 def _fold(u: float, lo: float, hi: float) -> float:
-    """``u`` reflected into ``[lo, hi]`` (lo <= 0 <= hi): a point bouncing between two walls."""
+    """``u`` reflected into ``[lo, hi]`` (lo <= 0 <= hi, either may be infinite: no wall
+    there): a point bouncing between two walls."""
     span = hi - lo
     if span <= 0.0:
         return 0.0
+    if math.isinf(span):  # at most one wall: one reflection
+        if u > hi:
+            return 2.0 * hi - u
+        if u < lo:
+            return 2.0 * lo - u
+        return u
     s = (u - lo) % (2.0 * span)
     return lo + (s if s <= span else 2.0 * span - s)
 

@@ -4,11 +4,13 @@ outline (``World.at`` / ``World.obstacles_at``)."""
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
 import pytest
 
+from hierplan.motion import ConstantVelocity
 from hierplan.world import World, WorldError, parse_world, world_to_dict
 
 SQUARE = [[0.4, 0.4], [0.6, 0.4], [0.6, 0.6], [0.4, 0.6]]  # centre (0.5, 0.5), 0.2 m wide
@@ -140,3 +142,10 @@ def test_a_time_that_is_not_finite_is_refused() -> None:
     w = world({"outline": SQUARE, "motion": {"velocity": [0.1, 0.0]}})
     with pytest.raises(WorldError, match="time: must be finite"):
         w.at(float("nan"))
+
+
+def test_a_constant_velocity_without_walls_drifts_and_one_wall_reflects() -> None:
+    assert ConstantVelocity((0.1, -0.2)).offset(10.0) == pytest.approx((1.0, -2.0))
+    one = ConstantVelocity((0.1, 0.0), high=(0.5, math.inf))
+    assert one.offset(4.0) == pytest.approx((0.4, 0.0))
+    assert one.offset(7.0) == pytest.approx((0.3, 0.0))  # 0.2 m back from the wall at 0.5
