@@ -2,7 +2,8 @@
 
 :func:`load_run` decodes the topics of the contract from a rosbag2 recording (with rosbags, no
 rclpy); :func:`summarise` turns them into the summary (time to goal, path length driven,
-minimum clearance of the robot disc from the obstacles along the ground truth, wheel speeds
+minimum clearance of the robot disc from the obstacles along the ground truth (moving obstacles
+where they were at each pose's world time, its stamp less the emulator's ``world_epoch``), wheel speeds
 against the limits, solve-time percentiles, plans); :func:`plot_map` and :func:`plot_wheels`
 draw the paper's Fig. 14/15-style map and the wheel speeds against time (matplotlib, Agg).
 
@@ -77,6 +78,8 @@ class RunData:
     trajectories: list[tuple[float, int, np.ndarray, np.ndarray]] = field(default_factory=list)
     plans: dict[int, Plan] = field(default_factory=dict)
     statuses: list[tuple[float, str, int, str]] = field(default_factory=list)
+    #: The stamp of world time 0 (s; the emulator's ``world_epoch``), None when not recorded.
+    world_epoch: float | None = None
 
 
 def _stamp(header: Any) -> float:
@@ -106,6 +109,7 @@ def load_run(bag_path: str | Path, namespace: str = "") -> RunData:
             "trajectory",
             "feasible_sets",
             "planner_status",
+            "world_epoch",
         )
     }
     with open_bag(bag_path) as bag:
@@ -135,6 +139,8 @@ def load_run(bag_path: str | Path, namespace: str = "") -> RunData:
                     )
             elif name == "planner_status":
                 run.statuses.append((_stamp(m.header), str(m.node), int(m.code), str(m.message)))
+            elif name == "world_epoch":
+                run.world_epoch = float(m.sec) + 1e-9 * float(m.nanosec)
     run.ground_truth = _rows(gt, 3)
     run.wheels = _rows(wheels, 3)
     run.applied = _rows(applied, 3)
@@ -145,10 +151,15 @@ def _percentile(values: list[float], q: float) -> float | None:
     return float(np.percentile(values, q)) if values else None
 
 
-def clearance(world: World, xy: np.ndarray) -> np.ndarray:
+def clearance(world: World, xy: np.ndarray, times: np.ndarray | None = None) -> np.ndarray:
     """Per point (n x 2, m): distance of the robot disc centred there from the nearest
-    obstacle, i.e. distance to the obstacle minus the robot radius (m; negative = overlap)."""
+    obstacle, i.e. distance to the obstacle minus the robot radius (m; negative = overlap).
+    With ``times`` (n, s of world time) each point is measured against the obstacles where
+    they are at its time (:meth:`World.at`); without, against the obstacles as written."""
     pts = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
+    if times is not None and world.motions:
+        ts = np.asarray(times, dtype=np.float64).reshape(-1)
+        return np.array([clearance(world.at(float(t)), p)[0] for t, p in zip(ts, pts, strict=True)])
     best = np.full(len(pts), math.inf)
     for poly in world.obstacles:
         best = np.minimum(best, -poly.margins(pts))
@@ -170,7 +181,8 @@ def summarise(run: RunData, world: World, goal_tolerance: float | None = None) -
     xy = gt[:, 1:3]
     steps = np.diff(xy, axis=0)
     length = float(np.hypot(steps[:, 0], steps[:, 1]).sum()) if len(xy) > 1 else 0.0
-    clear = clearance(world, xy)
+    epoch = run.world_epoch
+    clear = clearance(world, xy, None if epoch is None else gt[:, 0] - epoch)
     i_min = int(np.argmin(clear)) if len(clear) else 0
     goal = np.asarray(world.goal, dtype=np.float64)
     final_dist = float(np.hypot(*(xy[-1] - goal)))
