@@ -44,6 +44,7 @@ from rclpy.parameter import Parameter
 from visualization_msgs.msg import MarkerArray
 
 from hierplan.errors import HierplanError
+from hierplan.faults import single_source_problem
 from hierplan.planning import (
     DEFAULT_TOLERANCE,
     METHODS,
@@ -244,6 +245,15 @@ class GlobalPlannerNode(Node):
     # ----- messages -> events ---------------------------------------------------------------
     def _on_obstacles(self, msg: ObstacleArray) -> None:
         if self._ex is not None:
+            # The map comes from one localiser: while a second publisher is matched, every
+            # obstacle list is refused and the last map kept (a stranger's empty field would
+            # otherwise be planned through).
+            stranger = single_source_problem(
+                "obstacles", self.count_publishers("obstacles"), "localiser"
+            )
+            if stranger:
+                self._emit(self._ex.reject("obstacles", stranger))
+                return
             loops = [points_array(m.vertices) for m in msg.obstacles]
             ids = [int(m.id) for m in msg.obstacles]
             now, bound, frame = self._now(), float(msg.outline_bound), msg.header.frame_id

@@ -92,15 +92,18 @@ def test_oversized_images_do_not_stay_reserved_in_the_localisers_memory(
     before = rss_bytes(loc.proc.pid)
     msg = Image(width=4000, height=3000, encoding="bgr8", step=12000)
     msg.data = array.array("B", bytes(4000 * 3000 * 3))
+
+    def refused() -> bool:
+        # Best effort: on a loaded machine a fragment of a huge image can be lost; send again.
+        pub.publish(msg)
+        time.sleep(0.2)
+        return any("calibration is for 320 x 240" in s.message for s in status)
+
+    probe.spin_until(refused, 120.0, "the localiser's refusal of the size")
     for _ in range(20):
         pub.publish(msg)
         probe.executor.spin_once(timeout_sec=0.05)
         time.sleep(0.3)
-    probe.spin_until(
-        lambda: any("calibration is for 320 x 240" in s.message for s in status),
-        30.0,
-        "the localiser's refusal of the size",
-    )
     time.sleep(2.0)
     after = rss_bytes(loc.proc.pid)
     assert before is not None

@@ -570,3 +570,53 @@ def test_known_mode_leads_a_pose_inside_the_margin_back_on_a_replan_request(
     n = len(status)
     ask_until(lambda: len(status) > n and refused(), "refused again")
     assert sets[-1].plan_id == valid
+
+
+def test_a_second_obstacles_publisher_cannot_replace_the_map(graph: Graph, probe: Probe) -> None:
+    """A stranger's obstacle-free field while the localiser's map is matched is refused
+    (INVALID_INPUT naming the two publishers): no plan through the real wall is made."""
+    from hierplan.ros.convert import pose_stamped
+    from hierplan.ros.qos import LATCHED, POSE
+
+    _, _, _, status_t, pose_t, obstacles_t = _msgs()
+    sets, _, _, status = _subscribe(probe)
+    pose_pub = probe.node.create_publisher(pose_t, "/robot_pose", POSE)
+    goal_pub = probe.node.create_publisher(pose_t, "/goal_pose", LATCHED)
+    obs_pub = probe.node.create_publisher(obstacles_t, "/obstacles", LATCHED)
+    node = graph.start_node(
+        "global_planner",
+        "hierplan_global",
+        "global_planner",
+        params={"field_size": [3.0, 2.0], "robot_radius": 0.1, "min_replan_interval": 0.0},
+    )
+    goal_pub.publish(pose_stamped(2.5, 1.0, 0.0, probe.node.get_clock().now().to_msg()))
+    wall = obstacles_t()
+    wall.header.frame_id = "map"
+    wall.obstacles = [_polygon([(1.4, 0.5), (1.6, 0.5), (1.6, 1.5), (1.4, 1.5)], 0)]
+    obs_pub.publish(wall)
+
+    def planned() -> bool:
+        _pose(probe, pose_pub, 0.5, 1.0)
+        return bool(sets)
+
+    _wait(probe, node, planned, "a plan around the wall")
+    count = len(sets)
+    stranger = probe.node.create_publisher(obstacles_t, "/obstacles", LATCHED)
+    probe.spin_until(lambda: probe.node.count_publishers("/obstacles") == 2, 10.0, "2 publishers")
+    empty = obstacles_t()
+    empty.header.frame_id = "map"
+    stranger.publish(empty)
+
+    def refused() -> bool:
+        _pose(probe, pose_pub, 0.5, 1.0)
+        return any(
+            s.code == status_t.INVALID_INPUT
+            and "2 publishers on obstacles, one localiser allowed" in s.message
+            for s in status
+        )
+
+    _wait(probe, node, refused, "INVALID_INPUT naming the two publishers")
+    _spin_for(probe, 1.0)
+    for msg in sets[count - 1 :]:
+        path = shapely.LineString(_xy(msg.waypoints))
+        assert path.distance(shapely.box(1.4, 0.5, 1.6, 1.5)) >= 0.1 - 1e-6
