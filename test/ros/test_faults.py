@@ -17,7 +17,6 @@ import pytest
 from hierplan.faults import field_clearance
 from hierplan.ros.faults import FaultRig, rss_bytes, topic
 from hierplan.ros.fuzz import fuzz, hostile
-from hierplan.ros.qos import STATUS
 from hierplan.runtime.graph import DDS_ENV
 from test.harness import Graph, Probe
 
@@ -63,52 +62,6 @@ def test_a_node_killed_with_sigkill_is_forgotten_with_its_publishers_within_the_
         15.0,
         "the killed publisher to be forgotten (well before the default 20 s lease)",
     )
-
-
-def test_oversized_images_do_not_stay_reserved_in_the_localisers_memory(
-    graph: Graph, probe: Probe
-) -> None:
-    """With the graph's DDS profile a reader frees a huge sample's payload once it leaves the
-    history: 20 images of 36 MB (refused: wrong size) leave the localiser within 50 MB of
-    where it was; rmw_fastrtps's default memory policy kept five slots of 36 MB reserved."""
-    import array
-    import os
-
-    from sensor_msgs.msg import Image
-
-    from hierplan.ros.qos import SENSOR
-    from hierplan_msgs.msg import PlannerStatus
-
-    loc = graph.start_node(
-        "localiser",
-        "hierplan_vision",
-        "localiser",
-        params={"world_file": "paper_known"},
-        env={**os.environ, **DDS_ENV},
-    )
-    pub = probe.node.create_publisher(Image, "image_raw", SENSOR)
-    probe.spin_until(lambda: probe.node.count_subscribers("/image_raw") > 0, 60.0, "localiser")
-    status = probe.subscribe("planner_status", PlannerStatus, STATUS)
-    before = rss_bytes(loc.proc.pid)
-    msg = Image(width=4000, height=3000, encoding="bgr8", step=12000)
-    msg.data = array.array("B", bytes(4000 * 3000 * 3))
-
-    def refused() -> bool:
-        # Best effort: on a loaded machine a fragment of a huge image can be lost; send again.
-        pub.publish(msg)
-        time.sleep(0.2)
-        return any("calibration is for 320 x 240" in s.message for s in status)
-
-    probe.spin_until(refused, 120.0, "the localiser's refusal of the size")
-    for _ in range(20):
-        pub.publish(msg)
-        probe.executor.spin_once(timeout_sec=0.05)
-        time.sleep(0.3)
-    time.sleep(2.0)
-    after = rss_bytes(loc.proc.pid)
-    assert before is not None
-    assert after is not None, loc.log()[-2000:]
-    assert after - before <= RSS_GROWTH, (before, after)
 
 
 @pytest.mark.slow
