@@ -59,7 +59,7 @@ from hierplan_msgs.msg import ObstacleArray
 
 __all__ = ["LocaliserNode", "main"]
 
-_RULES = ("obstacle_tolerance", "obstacle_period", "obstacle_every")
+_RULES = ("obstacle_tolerance", "obstacle_period", "obstacle_every", "stale_timeout")
 
 
 class LocaliserNode(Node):
@@ -127,14 +127,14 @@ class LocaliserNode(Node):
         self._cov_pub = self.create_publisher(PoseWithCovarianceStamped, "robot_pose_cov", POSE)
         self._obs_pub = self.create_publisher(ObstacleArray, "obstacles", LATCHED)
         self._lock = threading.Lock()
-        self._last_frame: float | None = None  # node clock, s
-        self._started = self._now()
-        self._status_at = self._started
+        self._status_at = self._now()
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self._executive: LocaliserExecutive | None = None
         try:
-            self._executive = LocaliserExecutive(self._make_localiser(), self._rules())
+            self._executive = LocaliserExecutive(
+                self._make_localiser(), self._rules(), started=self._status_at
+            )
         except (HierplanError, ValueError, TypeError) as exc:
             self._status.set(status_code(Status.INVALID_INPUT), f"cannot start: {exc}")
             return
@@ -190,12 +190,10 @@ class LocaliserNode(Node):
             obstacle_tolerance=float(values["obstacle_tolerance"]),
             obstacle_period=float(values["obstacle_period"]),
             obstacle_every=int(values["obstacle_every"]),
+            stale_timeout=float(values["stale_timeout"]),
         )
 
     def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
-        for prm in params:
-            if prm.name == "stale_timeout" and float(prm.value) <= 0:
-                return SetParametersResult(successful=False, reason="stale_timeout must be > 0")
         try:
             self._rules(params)
         except VisionError as exc:
@@ -218,8 +216,11 @@ class LocaliserNode(Node):
                 msg.encoding, msg.width, msg.height, msg.step, msg.data, msg.is_bigendian
             )
         except ImageError as exc:
-            self._last_frame = self._now()
-            self._status.set(status_code(Status.INVALID_INPUT), f"image_raw: {exc}")
+            ex = self._executive
+            if ex is not None:
+                with self._lock:
+                    out = ex.on_bad_frame(self._now(), str(exc))
+                self._status.set(status_code(out.status), out.message)
             return
         self._process(img, msg.header.stamp)
 
@@ -254,10 +255,10 @@ class LocaliserNode(Node):
     # ----- processing ---------------------------------------------------------------------
     def _process(self, img: np.ndarray, stamp: Any) -> None:
         ex = self._executive
-        assert ex is not None
+        if ex is None:  # it could not start: its status says why
+            return
         with self._lock:
-            self._last_frame = now = self._now()
-            out = ex.on_frame(img, now)
+            out = ex.on_frame(img, self._now())
         if out.pose is not None:
             r = out.pose
             pose = pose_stamped(r.x, r.y, r.theta, stamp)
@@ -277,14 +278,13 @@ class LocaliserNode(Node):
         self._status.set(status_code(out.status), out.message)
 
     def _watchdog(self) -> None:
-        timeout = float(self.get_parameter("stale_timeout").value)
         now = self._now()
-        last = self._last_frame
-        if last is None:
-            if now - self._started > timeout:
-                self._status.set(status_code(Status.STALE_INPUT), "no image received yet")
-        elif now - last > timeout:
-            self._status.set(status_code(Status.STALE_INPUT), f"no image for more than {timeout} s")
+        ex = self._executive
+        if ex is not None:
+            with self._lock:
+                stale = ex.check_input(now)
+            if stale is not None:
+                self._status.set(status_code(stale[0]), stale[1])
         if now - self._status_at >= 1.0:  # periodic status, for late joiners and monitors
             self._status.republish()
             self._status_at = now

@@ -44,6 +44,8 @@ class LocaliserRules:
     obstacle_tolerance: float = 0.02
     obstacle_period: float = 1.0
     obstacle_every: int = 1
+    #: No frame (good or bad) for this long (s): STALE_INPUT.
+    stale_timeout: float = 1.0
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.obstacle_tolerance) and self.obstacle_tolerance >= 0):
@@ -52,6 +54,8 @@ class LocaliserRules:
             raise VisionError(f"obstacle_period must be > 0 s, got {self.obstacle_period}")
         if self.obstacle_every < 1:
             raise VisionError(f"obstacle_every must be >= 1, got {self.obstacle_every}")
+        if not (math.isfinite(self.stale_timeout) and self.stale_timeout > 0):
+            raise VisionError(f"stale_timeout must be > 0 s, got {self.stale_timeout}")
 
 
 @dataclass(frozen=True)
@@ -73,6 +77,7 @@ class LocaliserExecutive:
         localiser: Localiser,
         rules: LocaliserRules | None = None,
         tracker: ObstacleTracker | None = None,
+        started: float = 0.0,
     ) -> None:
         self.localiser = localiser
         self.rules = rules or LocaliserRules()
@@ -80,6 +85,8 @@ class LocaliserExecutive:
         self._published: list[TrackedObstacle] | None = None
         self._published_at = -math.inf
         self._frames = 0
+        self._started = started  # s, the clock of ``now``
+        self._last_frame: float | None = None
 
     @property
     def published(self) -> list[TrackedObstacle] | None:
@@ -88,6 +95,7 @@ class LocaliserExecutive:
 
     def on_frame(self, image: Any, now: float) -> FrameOutput:
         """Localise one frame received at ``now`` (s)."""
+        self._last_frame = now
         try:
             want_obstacles = (
                 self._published is None or self._frames % self.rules.obstacle_every == 0
@@ -104,6 +112,24 @@ class LocaliserExecutive:
         if result.robot is None:
             return FrameOutput(None, obstacles, Status.NO_POSE, f"robot not found: {result.reason}")
         return FrameOutput(result.robot, obstacles, Status.OK, "localising")
+
+    def on_bad_frame(self, now: float, fault: str, topic: str = "image_raw") -> FrameOutput:
+        """A frame that arrived at ``now`` (s) but could not be read (``fault``): it counts as
+        input for the stale check, and the status is INVALID_INPUT naming ``topic``."""
+        self._last_frame = now
+        return FrameOutput(None, None, Status.INVALID_INPUT, f"{topic}: {fault}")
+
+    def check_input(self, now: float) -> tuple[Status, str] | None:
+        """STALE_INPUT and why when no frame arrived for ``stale_timeout`` (since ``started``
+        when none has yet), else ``None`` (the status stands)."""
+        timeout = self.rules.stale_timeout
+        last = self._last_frame
+        if last is None:
+            if now - self._started > timeout:
+                return Status.STALE_INPUT, "no image received yet"
+        elif now - last > timeout:
+            return Status.STALE_INPUT, f"no image for more than {timeout:g} s"
+        return None
 
     @property
     def outline_bound(self) -> float:

@@ -79,3 +79,21 @@ def test_a_bad_frame_is_invalid_input_and_changes_nothing(world: World) -> None:
 def test_bad_rules(rule: str, value: float) -> None:
     with pytest.raises(VisionError, match=rule):
         LocaliserRules(**{rule: value})  # type: ignore[arg-type]
+
+
+def test_no_frame_for_stale_timeout_is_stale_input_and_a_bad_frame_counts_as_input(
+    world: World,
+) -> None:
+    loc = Localiser(default_calibration(world.field_size), track=True)
+    ex = LocaliserExecutive(loc, LocaliserRules(stale_timeout=0.5), started=10.0)
+    assert ex.check_input(10.4) is None
+    assert ex.check_input(10.6) == (Status.STALE_INPUT, "no image received yet")
+    out = ex.on_bad_frame(10.7, "encoding 'rgb16' not supported")
+    assert (out.status, out.message) == (
+        Status.INVALID_INPUT,
+        "image_raw: encoding 'rgb16' not supported",
+    )
+    assert ex.check_input(11.1) is None
+    assert ex.check_input(11.3) == (Status.STALE_INPUT, "no image for more than 0.5 s")
+    with pytest.raises(VisionError, match="stale_timeout"):
+        LocaliserRules(stale_timeout=0.0)
