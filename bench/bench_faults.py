@@ -6,7 +6,8 @@ started moving. Faults: SIGKILL and SIGSTOP (SIGCONT ``--pause`` s later) of eve
 emulator restart, 30 % camera frame loss, frames delayed 0.3 s, a frozen camera (the same image
 again, or no frames, for ``--pause`` s), garbage and valid-looking-but-wrong messages from a
 foreign publisher on every subscribed topic (20 Hz for ``--hostile`` s), two CPU hogs beside the
-graph; each with respawn off and on (``--respawn off|on|both``). Reported per run (ground truth
+graph. The process faults run with respawn off and on (``--respawn off|on|both``); the others,
+which kill no process, with respawn off (``--all-modes``: both). Reported per run (ground truth
 from the emulator; :func:`hierplan.faults.measure_fault`): stop time (until the speed of the
 fastest wheel point stays under 5 mm/s for 1 s), distance after the fault, recovery time (from
 the fault's end to the first motion after the stop), goal reached, minimum clearance of the
@@ -129,7 +130,8 @@ def run_fault(f: Fault, respawn: bool, a: argparse.Namespace, work: Path) -> dic
         stall = a.stall if (respawn or f.ends or f.target == "global_planner") else 4.0
         deadline = time.monotonic() + a.timeout
         while time.monotonic() < deadline:
-            if rig.goal_reached(t_fault) or rig.collided(t_fault) or rig.final_exits:
+            lost = [e for e in rig.final_exits if e.name != f.target or e.gave_up]
+            if rig.goal_reached(t_fault) or rig.collided(t_fault) or lost:
                 break
             if rig.at_rest_for() > stall:
                 break
@@ -235,6 +237,7 @@ def main(argv: list[str]) -> None:
     ap.add_argument("--stall", type=float, default=25.0, help="end a run at rest this long, s")
     ap.add_argument("--startup", type=float, default=240.0)
     ap.add_argument("--timeout", type=float, default=150.0, help="s of observation per run")
+    ap.add_argument("--all-modes", action="store_true", help="every fault with both modes")
     ap.add_argument("--fuzz", type=int, default=10000)
     ap.add_argument("--seed", type=int, default=14)
     ap.add_argument("--out", type=Path, default=OUT)
@@ -257,7 +260,8 @@ def main(argv: list[str]) -> None:
           "out of bounds | collision | notes |")  # fmt: skip
     print("|---|---|---|---|---|---|---|---|---|---|")
     for f in chosen:
-        for respawn in modes:
+        process = f.kind in ("kill", "stop")
+        for respawn in modes if (process or a.all_modes) else [False]:
             slug = f"{f.name}-{'on' if respawn else 'off'}".replace(" ", "_").replace("%", "pc")
             row = run_fault(f, respawn, a, work / slug)
             rows.append(row)
