@@ -15,12 +15,40 @@ from numpy.typing import ArrayLike, NDArray
 
 from hierplan.geometry.errors import PolygonError
 
-__all__ = ["ConvexPolygon", "halfplanes", "is_convex", "signed_area"]
+__all__ = ["ConvexPolygon", "halfplanes", "is_convex", "signed_area", "vertex_loop"]
 
 FloatArray = NDArray[np.float64]
 
 #: Relative tolerance for collinearity and convexity tests (scaled by the polygon size).
 _REL_TOL = 1e-9
+
+
+def vertex_loop(vertices: ArrayLike) -> FloatArray:
+    """``vertices`` as an (n, 2) array of metres, the closing repeat of the first vertex
+    dropped, checked for what every polygon needs.
+
+    Raises:
+        PolygonError: not numbers, not [x, y] pairs, fewer than 3 vertices, a non-finite
+            coordinate, or zero area.
+    """
+    try:
+        v = np.array(vertices, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise PolygonError(f"vertices are not numbers: {exc}") from exc
+    if v.ndim != 2 or v.shape[1] != 2:
+        raise PolygonError(f"vertices must be a list of [x, y] pairs, got shape {v.shape}")
+    if v.shape[0] < 3:
+        raise PolygonError(f"a polygon needs at least 3 vertices, got {v.shape[0]}")
+    if not np.all(np.isfinite(v)):
+        raise PolygonError("a vertex coordinate is NaN or infinite")
+    if v.shape[0] > 3 and np.allclose(v[0], v[-1]):
+        v = v[:-1]  # closed loop given explicitly
+    scale = float(np.ptp(v, axis=0).max())
+    if scale <= 0.0 or abs(signed_area(v)) <= _REL_TOL * scale * scale:
+        raise PolygonError(
+            "the polygon has zero area (collinear, repeated or self-intersecting vertices)"
+        )
+    return v
 
 
 def signed_area(vertices: ArrayLike) -> float:
@@ -134,23 +162,7 @@ class ConvexPolygon:
             PolygonError: fewer than 3 vertices, a non-finite coordinate, zero area, a
                 self-intersecting or a non-convex loop.
         """
-        try:
-            v = np.array(vertices, dtype=np.float64)
-        except (TypeError, ValueError) as exc:
-            raise PolygonError(f"vertices are not numbers: {exc}") from exc
-        if v.ndim != 2 or v.shape[1] != 2:
-            raise PolygonError(f"vertices must be a list of [x, y] pairs, got shape {v.shape}")
-        if v.shape[0] < 3:
-            raise PolygonError(f"a polygon needs at least 3 vertices, got {v.shape[0]}")
-        if not np.all(np.isfinite(v)):
-            raise PolygonError("a vertex coordinate is NaN or infinite")
-        if v.shape[0] > 3 and np.allclose(v[0], v[-1]):
-            v = v[:-1]  # closed loop given explicitly
-        scale = float(np.ptp(v, axis=0).max())
-        if scale <= 0.0 or abs(signed_area(v)) <= _REL_TOL * scale * scale:
-            raise PolygonError(
-                "the polygon has zero area (collinear, repeated or self-intersecting vertices)"
-            )
+        v = vertex_loop(vertices)
         if not is_convex(v):
             raise PolygonError("the polygon is not convex or is self-intersecting")
         if signed_area(v) < 0:

@@ -23,7 +23,7 @@ import shapely
 from numpy.typing import ArrayLike, NDArray
 
 from hierplan.geometry.errors import PolygonError
-from hierplan.geometry.polygon import ConvexPolygon, is_convex, signed_area
+from hierplan.geometry.polygon import ConvexPolygon, is_convex, signed_area, vertex_loop
 
 __all__ = ["CONVEX_TOLERANCE", "SimplePolygon", "convex_pieces"]
 
@@ -151,25 +151,10 @@ class SimplePolygon:
             PolygonError: fewer than 3 vertices, a non-finite coordinate, zero area, or a loop
                 that crosses or touches itself.
         """
-        try:
-            v = np.array(vertices, dtype=np.float64)
-        except (TypeError, ValueError) as exc:
-            raise PolygonError(f"vertices are not numbers: {exc}") from exc
-        if v.ndim != 2 or v.shape[1] != 2:
-            raise PolygonError(f"vertices must be a list of [x, y] pairs, got shape {v.shape}")
-        if v.shape[0] < 3:
-            raise PolygonError(f"a polygon needs at least 3 vertices, got {v.shape[0]}")
-        if not np.all(np.isfinite(v)):
-            raise PolygonError("a vertex coordinate is NaN or infinite")
         if not (math.isfinite(convex_tolerance) and convex_tolerance >= 0):
             raise PolygonError(f"convex_tolerance must be >= 0 m, got {convex_tolerance}")
-        if v.shape[0] > 3 and np.allclose(v[0], v[-1]):
-            v = v[:-1]  # closed loop given explicitly
+        v = vertex_loop(vertices)
         scale = float(np.ptp(v, axis=0).max())
-        if scale <= 0.0 or abs(signed_area(v)) <= _REL_TOL * scale * scale:
-            raise PolygonError(
-                "the polygon has zero area (collinear, repeated or self-intersecting vertices)"
-            )
         if is_convex(v):
             return cls.from_convex(ConvexPolygon.from_vertices(v))  # as given, vertex order too
         v = _clean(v)
