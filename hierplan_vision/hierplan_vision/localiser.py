@@ -15,7 +15,8 @@ across frames; a non-convex obstacle as convex pieces sharing its id; ``outline_
 detector's bound, m, by which consumers grow the obstacles) whenever the obstacle set changes by more than ``obstacle_tolerance`` and every
 ``obstacle_period`` seconds; ``planner_status``: OK, NO_POSE (robot not in view, why),
 INVALID_INPUT (bad encoding, wrong size, unreadable frame, bad calibration) or STALE_INPUT (no
-frame for ``stale_timeout`` s). No pose is published for a frame without a valid robot.
+frame for ``stale_timeout`` s, or the same image for ``frozen_timeout`` s). No pose is
+published for a frame without a valid robot, nor for a frozen stream.
 """
 
 from __future__ import annotations
@@ -59,7 +60,8 @@ from hierplan_msgs.msg import ObstacleArray
 
 __all__ = ["LocaliserNode", "main"]
 
-_RULES = ("obstacle_tolerance", "obstacle_period", "obstacle_every", "stale_timeout")
+_RULES = ("obstacle_tolerance", "obstacle_period", "obstacle_every", "stale_timeout",
+          "frozen_timeout")  # fmt: skip
 
 
 class LocaliserNode(Node):
@@ -105,6 +107,11 @@ class LocaliserNode(Node):
         self.declare_parameter("rear_color", [200, 0, 0], ro("rear marker colour B, G, R"))
         self.declare_parameter(
             "stale_timeout", 1.0, rw("no frame for this long: STALE_INPUT, s", **frange(0.01, 60.0))
+        )
+        self.declare_parameter(
+            "frozen_timeout",
+            0.25,
+            rw("identical frames this long: STALE_INPUT, no pose, s; 0 off", **frange(0.0, 60.0)),
         )
         self.declare_parameter(
             "obstacle_tolerance",
@@ -191,6 +198,7 @@ class LocaliserNode(Node):
             obstacle_period=float(values["obstacle_period"]),
             obstacle_every=int(values["obstacle_every"]),
             stale_timeout=float(values["stale_timeout"]),
+            frozen_timeout=float(values["frozen_timeout"]),
         )
 
     def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:

@@ -24,6 +24,8 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
+
 from hierplan.status import Status
 from hierplan.vision.errors import ImageError, VisionError
 from hierplan.vision.localiser import Localiser
@@ -46,6 +48,10 @@ class LocaliserRules:
     obstacle_every: int = 1
     #: No frame (good or bad) for this long (s): STALE_INPUT.
     stale_timeout: float = 1.0
+    #: Bit-identical frames for longer than this (s): STALE_INPUT "frozen" and no pose (a real
+    #: sensor's noise never repeats an image; a hung driver that resends its last one does).
+    #: 0: off (a noise-free simulated camera repeats frames while the robot stands).
+    frozen_timeout: float = 0.25
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.obstacle_tolerance) and self.obstacle_tolerance >= 0):
@@ -56,6 +62,8 @@ class LocaliserRules:
             raise VisionError(f"obstacle_every must be >= 1, got {self.obstacle_every}")
         if not (math.isfinite(self.stale_timeout) and self.stale_timeout > 0):
             raise VisionError(f"stale_timeout must be > 0 s, got {self.stale_timeout}")
+        if not (math.isfinite(self.frozen_timeout) and self.frozen_timeout >= 0):
+            raise VisionError(f"frozen_timeout must be >= 0 s, got {self.frozen_timeout}")
 
 
 @dataclass(frozen=True)
@@ -87,6 +95,9 @@ class LocaliserExecutive:
         self._frames = 0
         self._started = started  # s, the clock of ``now``
         self._last_frame: float | None = None
+        self._previous: Any = None  # the last frame (a copy), for the frozen check
+        self._previous_at = started
+        self._frozen_since: float | None = None
 
     @property
     def published(self) -> list[TrackedObstacle] | None:
@@ -96,6 +107,9 @@ class LocaliserExecutive:
     def on_frame(self, image: Any, now: float) -> FrameOutput:
         """Localise one frame received at ``now`` (s)."""
         self._last_frame = now
+        frozen = self._frozen(image, now)
+        if frozen is not None:
+            return FrameOutput(None, None, Status.STALE_INPUT, frozen)
         try:
             want_obstacles = (
                 self._published is None or self._frames % self.rules.obstacle_every == 0
@@ -112,6 +126,30 @@ class LocaliserExecutive:
         if result.robot is None:
             return FrameOutput(None, obstacles, Status.NO_POSE, f"robot not found: {result.reason}")
         return FrameOutput(result.robot, obstacles, Status.OK, "localising")
+
+    def _frozen(self, image: Any, now: float) -> str | None:
+        """Why the stream counts as frozen at ``now``, else ``None``; remembers ``image``."""
+        limit = self.rules.frozen_timeout
+        if limit <= 0.0:
+            return None
+        prev = self._previous
+        same = (
+            isinstance(image, np.ndarray)
+            and isinstance(prev, np.ndarray)
+            and image.shape == prev.shape
+            and np.array_equal(image, prev)
+        )
+        if not same:
+            self._frozen_since = None
+            self._previous = np.array(image, copy=True) if isinstance(image, np.ndarray) else None
+            self._previous_at = now
+            return None
+        if self._frozen_since is None:
+            self._frozen_since = self._previous_at
+        held = now - self._frozen_since
+        if held <= limit:
+            return None
+        return f"image_raw frozen: the same image for {held:.2f} s (frozen_timeout {limit:g} s)"
 
     def on_bad_frame(self, now: float, fault: str, topic: str = "image_raw") -> FrameOutput:
         """A frame that arrived at ``now`` (s) but could not be read (``fault``): it counts as

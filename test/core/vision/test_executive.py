@@ -97,3 +97,18 @@ def test_no_frame_for_stale_timeout_is_stale_input_and_a_bad_frame_counts_as_inp
     assert ex.check_input(11.3) == (Status.STALE_INPUT, "no image for more than 0.5 s")
     with pytest.raises(VisionError, match="stale_timeout"):
         LocaliserRules(stale_timeout=0.0)
+
+
+def test_a_camera_resending_one_image_is_frozen_stale_input_without_poses(world: World) -> None:
+    """A hung driver that repeats its last frame with new stamps: after ``frozen_timeout``
+    no pose (the robot must not drive on a picture of the past), then a new frame resumes."""
+    loc = Localiser(default_calibration(world.field_size), track=True)
+    ex = LocaliserExecutive(loc, LocaliserRules(frozen_timeout=0.25))
+    a, b = _frames(world, (0.3, 0.3, 0.7), 2)
+    outs = [ex.on_frame(a.copy(), t) for t in (0.0, 0.1, 0.2, 0.3, 0.4)]
+    assert [o.pose is not None for o in outs] == [True, True, True, False, False]
+    assert outs[-1].status is Status.STALE_INPUT
+    assert "frozen: the same image for 0.40 s" in outs[-1].message
+    assert ex.on_frame(b, 0.5).pose is not None, "a new frame did not resume"
+    off = LocaliserExecutive(loc, LocaliserRules(frozen_timeout=0.0))
+    assert all(off.on_frame(a, t).pose is not None for t in (0.0, 0.5, 1.0))
