@@ -331,7 +331,9 @@ def test_a_second_feasible_sets_publisher_cannot_replace_the_plan_being_followed
         10.0,
         "INVALID_INPUT naming the two publishers",
     )
-    n = len(wheels)
+    n, k = len(wheels), len(status)
     probe.spin_until(lambda: len(wheels) >= n + 25, 10.0, "25 more commands")
     assert any(w.left > 0 or w.right > 0 for w in wheels[n:]), "the plan was dropped"
-    assert not any(s.code == PlannerStatus.NO_PLAN for s in status[-5:])
+    # Only statuses after the refusal: the ones before it include the start's NO_PLAN, and how
+    # many came in between depends on timing.
+    assert not any(s.code == PlannerStatus.NO_PLAN for s in status[k:])
