@@ -15,7 +15,14 @@ from numpy.typing import ArrayLike, NDArray
 
 from hierplan.geometry.errors import PolygonError
 
-__all__ = ["ConvexPolygon", "halfplanes", "is_convex", "signed_area", "vertex_loop"]
+__all__ = [
+    "ConvexPolygon",
+    "edge_distances",
+    "halfplanes",
+    "is_convex",
+    "signed_area",
+    "vertex_loop",
+]
 
 FloatArray = NDArray[np.float64]
 
@@ -49,6 +56,17 @@ def vertex_loop(vertices: ArrayLike) -> FloatArray:
             "the polygon has zero area (collinear, repeated or self-intersecting vertices)"
         )
     return v
+
+
+def edge_distances(points: FloatArray, vertices: FloatArray) -> FloatArray:
+    """The Euclidean distance (m) of each of ``points`` (k x 2) to the nearest edge segment of
+    the closed loop ``vertices`` (n x 2)."""
+    e = np.roll(vertices, -1, axis=0) - vertices
+    rel = points[:, None, :] - vertices[None, :, :]
+    t = np.clip(np.einsum("pij,ij->pi", rel, e) / np.einsum("ij,ij->i", e, e), 0.0, 1.0)
+    off = rel - t[:, :, None] * e[None, :, :]
+    out: FloatArray = np.hypot(off[:, :, 0], off[:, :, 1]).min(axis=1)
+    return out
 
 
 def signed_area(vertices: ArrayLike) -> float:
@@ -275,11 +293,6 @@ class ConvexPolygon:
         or minus the Euclidean distance to the nearest edge segment outside."""
         q = np.asarray(points, dtype=np.float64).reshape(-1, 2)
         inside = (self.b[None, :] - q @ self.A.T).min(axis=1)
-        v = self.vertices
-        e = np.roll(v, -1, axis=0) - v
-        rel = q[:, None, :] - v[None, :, :]
-        t = np.clip(np.einsum("pij,ij->pi", rel, e) / np.einsum("ij,ij->i", e, e), 0.0, 1.0)
-        off = rel - t[:, :, None] * e[None, :, :]
-        d = np.hypot(off[:, :, 0], off[:, :, 1]).min(axis=1)
+        d = edge_distances(q, self.vertices)
         out: FloatArray = np.where(inside >= 0.0, inside, -d)
         return out

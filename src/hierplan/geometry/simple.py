@@ -23,7 +23,13 @@ import shapely
 from numpy.typing import ArrayLike, NDArray
 
 from hierplan.geometry.errors import PolygonError
-from hierplan.geometry.polygon import ConvexPolygon, is_convex, signed_area, vertex_loop
+from hierplan.geometry.polygon import (
+    ConvexPolygon,
+    edge_distances,
+    is_convex,
+    signed_area,
+    vertex_loop,
+)
 
 __all__ = ["CONVEX_TOLERANCE", "SimplePolygon", "convex_pieces"]
 
@@ -219,12 +225,7 @@ class SimplePolygon:
         if self.convex:
             return self.pieces[0].margins(points)
         q = np.asarray(points, dtype=np.float64).reshape(-1, 2)
-        v = self.vertices
-        e = np.roll(v, -1, axis=0) - v
-        rel = q[:, None, :] - v[None, :, :]
-        t = np.clip(np.einsum("pij,ij->pi", rel, e) / np.einsum("ij,ij->i", e, e), 0.0, 1.0)
-        off = rel - t[:, :, None] * e[None, :, :]
-        d = np.hypot(off[:, :, 0], off[:, :, 1]).min(axis=1)
+        d = edge_distances(q, self.vertices)
         inside = np.zeros(len(q), dtype=bool)
         for p in self.pieces:
             inside |= p.margins(q) >= 0.0
