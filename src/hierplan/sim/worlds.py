@@ -141,6 +141,28 @@ def _shape(rng: np.random.Generator) -> FloatArray:
         return out
 
 
+def _free_spot(
+    pts: FloatArray,
+    field: tuple[float, float],
+    keep_clear: Sequence[tuple[float, float]],
+    clear_radius: float,
+    placed: list[shapely.Polygon],
+) -> shapely.Polygon | None:
+    """The polygon of ``pts`` (m) when it lies ``_MIN_GAP`` inside the field, ``clear_radius``
+    from every point of ``keep_clear`` and ``_MIN_GAP`` from every ``placed`` one, else
+    ``None`` (``placed`` is not changed)."""
+    w, h = field
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    if lo[0] < _MIN_GAP or lo[1] < _MIN_GAP or hi[0] > w - _MIN_GAP or hi[1] > h - _MIN_GAP:
+        return None
+    poly = shapely.Polygon(pts)
+    if any(poly.distance(shapely.Point(p)) < clear_radius for p in keep_clear):
+        return None
+    if any(poly.distance(q) < _MIN_GAP for q in placed):
+        return None
+    return poly
+
+
 def _obstacle(
     rng: np.random.Generator,
     field: tuple[float, float],
@@ -152,18 +174,8 @@ def _obstacle(
     w, h = field
     pts = _shape(rng) + rng.uniform([0.0, 0.0], [w, h])
     pts = np.round(pts, _DECIMALS)
-    if (
-        pts[:, 0].min() < _MIN_GAP
-        or pts[:, 1].min() < _MIN_GAP
-        or pts[:, 0].max() > w - _MIN_GAP
-        or pts[:, 1].max() > h - _MIN_GAP
-    ):
-        return None
-    poly = shapely.Polygon(pts)
-    for p in keep_clear:
-        if poly.distance(shapely.Point(p)) < clear_radius:
-            return None
-    if any(poly.distance(q) < _MIN_GAP for q in placed):
+    poly = _free_spot(pts, field, keep_clear, clear_radius, placed)
+    if poly is None:
         return None
     convex = ConvexPolygon.from_vertices(pts)
     if min_width(convex.vertices) < MIN_OBSTACLE_WIDTH:
@@ -253,13 +265,8 @@ def _place_concave(
     """One L or U placed uniformly in the field, or ``None`` when the draw does not fit."""
     w, h = field
     pts = np.round(_concave_shape(rng) + rng.uniform([0.0, 0.0], [w, h]), _DECIMALS)
-    lo, hi = pts.min(axis=0), pts.max(axis=0)
-    if lo[0] < _MIN_GAP or lo[1] < _MIN_GAP or hi[0] > w - _MIN_GAP or hi[1] > h - _MIN_GAP:
-        return None
-    poly = shapely.Polygon(pts)
-    if any(poly.distance(shapely.Point(p)) < clear_radius for p in keep_clear):
-        return None
-    if any(poly.distance(q) < _MIN_GAP for q in placed):
+    poly = _free_spot(pts, field, keep_clear, clear_radius, placed)
+    if poly is None:
         return None
     placed.append(poly)
     return SimplePolygon.from_vertices(pts)
