@@ -453,10 +453,12 @@ class SafetyFilter:
         ahead = excess[1:]
         steps = np.hypot(*np.diff(pts, axis=0).T) if len(pts) > 1 else np.zeros(0)
         slack = 0.5 * float(steps.max()) if steps.size else 0.0
-        need = min(0.0, start) - 1e-9
-        worst = int(np.argmin(ahead)) if ahead.size else -1
-        if worst < 0 or ahead[worst] - slack >= need:
+        # A sample is fine when it keeps the safety distance (with the slack for what may lie
+        # between samples), or when it is no closer than the robot is now.
+        bad = (ahead - slack < 0.0) & (ahead < start - 1e-9)
+        if not bad.any():
             return True, ""
+        worst = int(np.argmin(np.where(bad, ahead, np.inf)))
         when = float(times[worst + 1]) - now
         what = names[worst + 1]
         d = self.config.safety_distance
