@@ -21,6 +21,7 @@ from hierplan.vision.obstacles import (
 from hierplan.vision.render import Renderer, RenderOptions, render_frame
 from hierplan.vision.robot import UNOBSERVED_VARIANCE, RobotDetector, RobotPose
 from hierplan.vision.scene import MarkerSpec, SceneStyle
+from hierplan.vision.tracking import Track
 
 __all__ = [
     "ENCODINGS",
@@ -38,6 +39,7 @@ __all__ = [
     "RobotDetector",
     "RobotPose",
     "SceneStyle",
+    "Track",
     "TrackedObstacle",
     "VisionError",
     "check_image",

@@ -12,10 +12,16 @@ the node and the lockstep simulator (:mod:`hierplan.sim`) drive the same object:
   share its id) is published when it changed (ids or pieces, or a vertex moved by more than
   ``obstacle_tolerance``) and at least every ``obstacle_period`` seconds, with the
   detector's ``outline_bound`` (:attr:`LocaliserExecutive.outline_bound`);
+- the tracker (:class:`~hierplan.vision.tracking.ObstacleTracker`) also estimates each
+  obstacle's velocity with its covariance and whether it moves; every frame that measured
+  obstacles and moved the tracker forward (its stamp later than the last one) gives the
+  confirmed tracks (:attr:`FrameOutput.tracks`), on the frame's stamp;
 - a frame without the robot gives no pose (NO_POSE naming why); a malformed frame gives
   INVALID_INPUT and changes nothing.
 
-Times are seconds on the caller's clock, passed in; nothing here reads a clock.
+Times are seconds on the caller's clock, passed in; nothing here reads a clock. The tracker
+runs on the frames' stamps (``stamp`` of :meth:`LocaliserExecutive.on_frame`; the receipt time
+``now`` when none is given).
 """
 
 from __future__ import annotations
@@ -29,10 +35,31 @@ import numpy as np
 from hierplan.status import Status
 from hierplan.vision.errors import ImageError, VisionError
 from hierplan.vision.localiser import Localiser
-from hierplan.vision.obstacles import ObstacleTracker, TrackedObstacle, polygons_differ
+from hierplan.vision.obstacles import polygons_differ
 from hierplan.vision.robot import RobotPose
+from hierplan.vision.tracking import ObstacleTracker, Track, TrackedObstacle
 
-__all__ = ["FrameOutput", "LocaliserExecutive", "LocaliserRules"]
+__all__ = ["FrameOutput", "LocaliserExecutive", "LocaliserRules", "tracker_for"]
+
+#: A track is dropped after missing this long (s) as well as ``forget_after`` frames.
+MISS_TIMEOUT = 0.5
+
+
+def tracker_for(localiser: Localiser, **overrides: Any) -> ObstacleTracker:
+    """The obstacle tracker of the localiser node for ``localiser``'s detector: a centroid
+    noise of a third of the detector's ``outline_bound`` (the bound taken as three sigma; m),
+    tracks dropped after ``MISS_TIMEOUT``; ``overrides``: any other
+    :class:`~hierplan.vision.tracking.ObstacleTracker` parameter (e.g. ``accel_noise``).
+
+    Raises:
+        VisionError: a parameter out of range.
+    """
+    params: dict[str, Any] = {
+        "measurement_sigma": max(float(localiser.obstacles.outline_bound) / 3.0, 1e-4),
+        "miss_timeout": MISS_TIMEOUT,
+    }
+    params.update(overrides)
+    return ObstacleTracker(**params)
 
 
 @dataclass(frozen=True)
@@ -69,12 +96,14 @@ class LocaliserRules:
 @dataclass(frozen=True)
 class FrameOutput:
     """What one frame gave: the robot's pose (``None``: not found), the obstacle list to
-    publish now (``None``: nothing to publish), and the localiser's health."""
+    publish now (``None``: nothing to publish), the localiser's health, and the confirmed
+    obstacle tracks at this frame's stamp (``None``: the tracker did not run on it)."""
 
     pose: RobotPose | None
     obstacles: list[TrackedObstacle] | None
     status: Status
     message: str
+    tracks: list[Track] | None = None
 
 
 class LocaliserExecutive:
@@ -89,7 +118,7 @@ class LocaliserExecutive:
     ) -> None:
         self.localiser = localiser
         self.rules = rules or LocaliserRules()
-        self._tracker = tracker or ObstacleTracker()
+        self._tracker = tracker or tracker_for(localiser)
         self._published: list[TrackedObstacle] | None = None
         self._published_at = -math.inf
         self._frames = 0
@@ -104,8 +133,14 @@ class LocaliserExecutive:
         """The obstacle list last published (``None``: none yet)."""
         return self._published
 
-    def on_frame(self, image: Any, now: float) -> FrameOutput:
-        """Localise one frame received at ``now`` (s)."""
+    @property
+    def tracker(self) -> ObstacleTracker:
+        """The obstacle tracker (its :meth:`~ObstacleTracker.tracks` are the latest)."""
+        return self._tracker
+
+    def on_frame(self, image: Any, now: float, stamp: float | None = None) -> FrameOutput:
+        """Localise one frame received at ``now`` (s) and taken at ``stamp`` (s, the camera's
+        clock; ``None``: ``now``)."""
         self._last_frame = now
         frozen = self._frozen(image, now)
         if frozen is not None:
@@ -118,14 +153,20 @@ class LocaliserExecutive:
         except ImageError as exc:
             return FrameOutput(None, None, Status.INVALID_INPUT, f"image: {exc}")
         self._frames += 1
-        obstacles = (
-            self._update(list(result.obstacles), list(result.groups), now)
-            if want_obstacles
-            else None
-        )
+        tracks: list[Track] | None = None
+        obstacles: list[TrackedObstacle] | None = None
+        if want_obstacles:
+            before = self._tracker.updates
+            obstacles = self._update(
+                list(result.obstacles), list(result.groups), now, now if stamp is None else stamp
+            )
+            if self._tracker.updates > before and self._tracker.primed:
+                tracks = self._tracker.tracks()
         if result.robot is None:
-            return FrameOutput(None, obstacles, Status.NO_POSE, f"robot not found: {result.reason}")
-        return FrameOutput(result.robot, obstacles, Status.OK, "localising")
+            return FrameOutput(
+                None, obstacles, Status.NO_POSE, f"robot not found: {result.reason}", tracks
+            )
+        return FrameOutput(result.robot, obstacles, Status.OK, "localising", tracks)
 
     def _frozen(self, image: Any, now: float) -> str | None:
         """Why the stream counts as frozen at ``now``, else ``None``; remembers ``image``."""
@@ -176,9 +217,12 @@ class LocaliserExecutive:
         return float(self.localiser.obstacles.outline_bound)
 
     def _update(
-        self, polygons: list[Any], groups: list[int], now: float
+        self, polygons: list[Any], groups: list[int], now: float, stamp: float
     ) -> list[TrackedObstacle] | None:
-        tracked = self._tracker.update(polygons, groups)
+        before = self._tracker.updates
+        tracked = self._tracker.update(polygons, groups, stamp)
+        if self._tracker.updates == before:
+            return None  # an old or repeated stamp: nothing new
         if not self._tracker.primed:
             return None  # an obstacle needs ``confirm`` frames: no list is complete yet
         last = self._published

@@ -16,7 +16,8 @@ robot's centre in pixels, nothing inside its top (the robot's radius less 1 cm o
 counts, and in the ring beyond it (to 2 px past the radius: the top's blur) only pixels dark
 at the seed level; without a pose its top alone never holds two seed pixels, but may join an
 obstacle it touches. There is no area threshold: a region of any size
-is reported, and specks of noise are left to :class:`ObstacleTracker` (persistence).
+is reported, and specks of noise are left to the tracker's persistence
+(:class:`~hierplan.vision.tracking.ObstacleTracker`, re-exported here).
 
 Each region's outline comes from the sub-pixel points where the brightness crosses the
 region's *mid level*, half-way between the local floor and the region's darkest (3 x 3 mean)
@@ -37,7 +38,6 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
 from typing import Any
 
 import cv2
@@ -50,6 +50,7 @@ from hierplan.vision import native as _native
 from hierplan.vision.calibration import Calibration
 from hierplan.vision.errors import VisionError
 from hierplan.vision.outline import blur_from_step, convex_pieces, refine_loop, signed_area
+from hierplan.vision.tracking import ObstacleTracker, TrackedObstacle
 
 __all__ = ["ObstacleDetector", "ObstacleTracker", "TrackedObstacle", "polygons_differ"]
 
@@ -621,122 +622,3 @@ def polygons_differ(a: ConvexPolygon, b: ConvexPolygon, tolerance: float) -> boo
             if abs(q.margin(v)) > tolerance:
                 return True
     return False
-
-
-@dataclass(frozen=True)
-class TrackedObstacle:
-    """A convex piece of an obstacle with a stable id (the pieces of one non-convex obstacle
-    share its id)."""
-
-    id: int
-    polygon: ConvexPolygon
-
-
-def _centroid(pieces: Sequence[ConvexPolygon]) -> NDArray[np.float64]:
-    """The area-weighted centroid of an obstacle's pieces (m)."""
-    if len(pieces) == 1:
-        return np.asarray(pieces[0].centroid, dtype=np.float64)
-    w = np.array([max(p.area, 1e-12) for p in pieces])
-    c = np.array([p.centroid for p in pieces], dtype=np.float64)
-    return np.asarray((c * w[:, None]).sum(axis=0) / w.sum(), dtype=np.float64)
-
-
-class ObstacleTracker:
-    """Gives detected obstacles ids that stay the same from frame to frame, and reports an
-    obstacle only once it persists.
-
-    An obstacle is one polygon, or the convex pieces of one non-convex obstacle (``groups``
-    of :meth:`update`); it is matched as a whole and all its pieces carry its id. Each
-    frame's obstacles are matched greedily to the known ones by centroid distance (at most
-    ``match_distance`` m; the area-weighted centroid of the pieces); unmatched ones start new
-    tracks (new ids). A track is reported once it was seen in at least ``confirm`` of the
-    last ``window`` updates (a real obstacle appears after ``confirm`` frames; a speck of
-    noise seen once never does) and stays reported until it goes unseen for more than
-    ``forget_after`` consecutive updates (so one frame in which the robot hides an obstacle
-    does not make it vanish).
-
-    Raises:
-        VisionError: a parameter out of range.
-    """
-
-    def __init__(
-        self,
-        match_distance: float = 0.15,
-        forget_after: int = 5,
-        confirm: int = 2,
-        window: int = 3,
-    ) -> None:
-        if match_distance <= 0 or forget_after < 0:
-            raise VisionError("match_distance must be > 0 and forget_after >= 0")
-        if not 1 <= confirm <= window:
-            raise VisionError(f"need 1 <= confirm <= window, got {confirm} and {window}")
-        self.match_distance = float(match_distance)
-        self.forget_after = int(forget_after)
-        self.confirm = int(confirm)
-        self.window = int(window)
-        # id -> (latest pieces, their centroid, consecutive misses, hit bits of the last
-        # updates (bit 0 = this one), confirmed)
-        self._tracks: dict[
-            int, tuple[tuple[ConvexPolygon, ...], NDArray[np.float64], int, int, bool]
-        ] = {}
-        self._next = 0
-        self.updates = 0
-
-    @property
-    def primed(self) -> bool:
-        """Whether enough frames were seen for an obstacle to be confirmed."""
-        return self.updates >= self.confirm
-
-    def update(
-        self, polygons: Sequence[ConvexPolygon], groups: Sequence[int] = ()
-    ) -> list[TrackedObstacle]:
-        """Match this frame's ``polygons`` (``groups[k]``: the obstacle polygon k is a piece
-        of; empty: one polygon per obstacle); return the confirmed obstacles' pieces sorted
-        by id.
-
-        Raises:
-            VisionError: ``groups`` not one per polygon.
-        """
-        if groups and len(groups) != len(polygons):
-            raise VisionError(f"{len(groups)} groups for {len(polygons)} polygons")
-        members: dict[int, list[ConvexPolygon]] = {}
-        for k, p in enumerate(polygons):
-            members.setdefault(groups[k] if groups else k, []).append(p)
-        found = [tuple(ps) for ps in members.values()]
-        centres = [_centroid(ps) for ps in found]
-        self.updates += 1
-        full = (1 << self.window) - 1
-        ids = list(self._tracks)
-        pairs: list[tuple[float, int, int]] = []
-        for j, cj in enumerate(centres):
-            for tid in ids:
-                d = float(np.hypot(*(cj - self._tracks[tid][1])))
-                if d <= self.match_distance:
-                    pairs.append((d, tid, j))
-        pairs.sort()
-        used_t: set[int] = set()
-        used_p: set[int] = set()
-        for _, tid, j in pairs:
-            if tid in used_t or j in used_p:
-                continue
-            used_t.add(tid)
-            used_p.add(j)
-            _, _, _, hits, ok = self._tracks[tid]
-            hits = ((hits << 1) | 1) & full
-            confirmed = ok or hits.bit_count() >= self.confirm
-            self._tracks[tid] = (found[j], centres[j], 0, hits, confirmed)
-        for tid in ids:
-            if tid not in used_t:
-                pieces, centre, missed, hits, ok = self._tracks[tid]
-                hits = (hits << 1) & full
-                if missed + 1 > self.forget_after or (not ok and hits == 0):
-                    del self._tracks[tid]
-                else:
-                    self._tracks[tid] = (pieces, centre, missed + 1, hits, ok)
-        for j, pieces in enumerate(found):
-            if j not in used_p:
-                self._tracks[self._next] = (pieces, centres[j], 0, 1, self.confirm <= 1)
-                self._next += 1
-        return [
-            TrackedObstacle(t, p) for t, tr in sorted(self._tracks.items()) if tr[4] for p in tr[0]
-        ]
