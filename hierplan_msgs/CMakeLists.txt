@@ -10,6 +10,8 @@ find_package(geometry_msgs REQUIRED)
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/ConvexPolygon.msg"
   "msg/ObstacleArray.msg"
+  "msg/TrackedObstacle.msg"
+  "msg/TrackedObstacleArray.msg"
   "msg/FeasibleSetArray.msg"
   "msg/BSplineTrajectory.msg"
   "msg/WheelSpeeds.msg"

@@ -13,7 +13,11 @@ block measured (:meth:`RobotPose.covariance_6x6`), z, roll and pitch given a lar
 (unobserved); ``obstacles`` (hierplan_msgs/ObstacleArray, LATCHED, ids stable
 across frames; a non-convex obstacle as convex pieces sharing its id; ``outline_bound`` the
 detector's bound, m, by which consumers grow the obstacles) whenever the obstacle set changes by more than ``obstacle_tolerance`` and every
-``obstacle_period`` seconds; ``planner_status``: OK, NO_POSE (robot not in view, why),
+``obstacle_period`` seconds; ``obstacle_tracks`` (hierplan_msgs/TrackedObstacleArray, QoS
+TRACKS, stamp = the image's): for every frame in which obstacles were measured, each confirmed
+obstacle's id, filtered centroid, velocity, their 2 x 2 covariances and whether it moves (the
+core's :class:`~hierplan.vision.tracking.ObstacleTracker`, on the image stamps; its process
+noise is ``track_accel_noise``); ``planner_status``: OK, NO_POSE (robot not in view, why),
 INVALID_INPUT (bad encoding, wrong size, unreadable frame, bad calibration) or STALE_INPUT (no
 frame for ``stale_timeout`` s, or the same image for ``frozen_timeout`` s). No pose is
 published for a frame without a valid robot, nor for a frozen stream.
@@ -27,7 +31,7 @@ from typing import Any
 
 import cv2
 import numpy as np
-from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped
+from geometry_msgs.msg import Point, PoseStamped, PoseWithCovarianceStamped, Vector3
 from rcl_interfaces.msg import (
     FloatingPointRange,
     IntegerRange,
@@ -39,9 +43,9 @@ from rclpy.parameter import Parameter
 from sensor_msgs.msg import Image
 
 from hierplan.errors import HierplanError
-from hierplan.ros.convert import polygon_to_msg, pose_stamped
+from hierplan.ros.convert import polygon_to_msg, pose_stamped, stamp_to_seconds
 from hierplan.ros.node import StatusPublisher, run_node
-from hierplan.ros.qos import LATCHED, POSE, SENSOR
+from hierplan.ros.qos import LATCHED, POSE, SENSOR, TRACKS
 from hierplan.ros.status import status_code
 from hierplan.status import Status
 from hierplan.vision import (
@@ -49,14 +53,15 @@ from hierplan.vision import (
     ImageError,
     Localiser,
     MarkerSpec,
+    Track,
     VisionError,
     default_calibration,
     image_from_buffer,
     load_calibration,
 )
-from hierplan.vision.executive import LocaliserExecutive, LocaliserRules
+from hierplan.vision.executive import LocaliserExecutive, LocaliserRules, tracker_for
 from hierplan.world import load_world
-from hierplan_msgs.msg import ObstacleArray
+from hierplan_msgs.msg import ObstacleArray, TrackedObstacle, TrackedObstacleArray
 
 __all__ = ["LocaliserNode", "main"]
 
@@ -126,6 +131,11 @@ class LocaliserNode(Node):
         self.declare_parameter(
             "obstacle_every", 1, rw("detect obstacles every N-th frame", **irange(1, 1000))
         )
+        self.declare_parameter(
+            "track_accel_noise",
+            0.01,
+            ro("obstacle tracker's process noise, m/s^2/sqrt(Hz)", **frange(1e-5, 10.0)),
+        )
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.add_post_set_parameters_callback(self._after_set_parameters)
 
@@ -133,14 +143,19 @@ class LocaliserNode(Node):
         self._pose_pub = self.create_publisher(PoseStamped, "robot_pose", POSE)
         self._cov_pub = self.create_publisher(PoseWithCovarianceStamped, "robot_pose_cov", POSE)
         self._obs_pub = self.create_publisher(ObstacleArray, "obstacles", LATCHED)
+        self._track_pub = self.create_publisher(TrackedObstacleArray, "obstacle_tracks", TRACKS)
         self._lock = threading.Lock()
         self._status_at = self._now()
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self._executive: LocaliserExecutive | None = None
         try:
+            localiser = self._make_localiser()
+            tracker = tracker_for(
+                localiser, accel_noise=float(self.get_parameter("track_accel_noise").value)
+            )
             self._executive = LocaliserExecutive(
-                self._make_localiser(), self._rules(), started=self._status_at
+                localiser, self._rules(), tracker=tracker, started=self._status_at
             )
         except (HierplanError, ValueError, TypeError) as exc:
             self._status.set(status_code(Status.INVALID_INPUT), f"cannot start: {exc}")
@@ -266,7 +281,7 @@ class LocaliserNode(Node):
         if ex is None:  # it could not start: its status says why
             return
         with self._lock:
-            out = ex.on_frame(img, self._now())
+            out = ex.on_frame(img, self._now(), stamp_to_seconds(stamp))
         if out.pose is not None:
             r = out.pose
             pose = pose_stamped(r.x, r.y, r.theta, stamp)
@@ -283,6 +298,13 @@ class LocaliserNode(Node):
             msg.obstacles = [polygon_to_msg(t.polygon, t.id) for t in out.obstacles]
             msg.outline_bound = ex.outline_bound
             self._obs_pub.publish(msg)
+        if out.tracks is not None:
+            arr = TrackedObstacleArray()
+            arr.header.stamp = stamp
+            arr.header.frame_id = "map"
+            arr.obstacles = [_track_msg(t) for t in out.tracks]
+            arr.outline_bound = ex.outline_bound
+            self._track_pub.publish(arr)
         self._status.set(status_code(out.status), out.message)
 
     def _watchdog(self) -> None:
@@ -302,6 +324,19 @@ class LocaliserNode(Node):
         self._stop.set()
         if self._thread is not None:
             self._thread.join(timeout=2.0)
+
+
+def _track_msg(t: Track) -> TrackedObstacle:
+    return TrackedObstacle(
+        id=int(t.id),
+        moving=bool(t.moving),
+        position=Point(x=float(t.position[0]), y=float(t.position[1]), z=0.0),
+        velocity=Vector3(x=float(t.velocity[0]), y=float(t.velocity[1]), z=0.0),
+        position_covariance=[float(v) for v in t.position_cov],
+        velocity_covariance=[float(v) for v in t.velocity_cov],
+        age=float(t.age),
+        pieces=[polygon_to_msg(p, t.id) for p in t.pieces],
+    )
 
 
 def main(args: list[str] | None = None) -> None:

@@ -8,7 +8,7 @@ from typing import Any
 def samples() -> dict[str, Any]:
     """Topic name -> a sample message with every field set to a non-default value."""
     from builtin_interfaces.msg import Time
-    from geometry_msgs.msg import Point, Point32
+    from geometry_msgs.msg import Point, Point32, Vector3
     from std_msgs.msg import Header
 
     from hierplan_msgs.msg import (
@@ -17,6 +17,8 @@ def samples() -> dict[str, Any]:
         FeasibleSetArray,
         ObstacleArray,
         PlannerStatus,
+        TrackedObstacle,
+        TrackedObstacleArray,
         WheelSpeeds,
     )
 
@@ -35,6 +37,22 @@ def samples() -> dict[str, Any]:
         "sample/convex_polygon": poly(7, 0.25),
         "sample/obstacle_array": ObstacleArray(
             header=header(11), obstacles=[poly(0, 0.0), poly(5, 2.0)]
+        ),
+        "sample/tracked_obstacle_array": TrackedObstacleArray(
+            header=header(16),
+            obstacles=[
+                TrackedObstacle(
+                    id=5,
+                    moving=True,
+                    position=Point(x=2.3, y=0.5, z=0.0),
+                    velocity=Vector3(x=0.05, y=-0.01, z=0.0),
+                    position_covariance=[1e-6, 0.0, 0.0, 1e-6],
+                    velocity_covariance=[2e-5, 1e-7, 1e-7, 3e-5],
+                    age=12.5,
+                    pieces=[poly(5, 2.0), poly(5, 2.5)],
+                )
+            ],
+            outline_bound=0.0029,
         ),
         "sample/feasible_set_array": FeasibleSetArray(
             header=header(12),
@@ -67,6 +85,8 @@ def samples() -> dict[str, Any]:
 
 def assert_same(expected: Any, actual: Any, path: str = "msg") -> None:
     """Compare two ROS messages field by field, recursing into nested messages and arrays."""
+    if getattr(expected, "ndim", None) == 0:  # an element of a fixed-size (numpy) array
+        expected, actual = expected.item(), getattr(actual, "item", lambda: actual)()
     if hasattr(expected, "get_fields_and_field_types"):
         assert type(expected) is type(actual), f"{path}: type {type(actual)} != {type(expected)}"
         for field in expected.get_fields_and_field_types():

@@ -10,7 +10,7 @@ from rclpy.qos import (
     qos_profile_sensor_data,
 )
 
-__all__ = ["COMMAND", "LATCHED", "POSE", "SENSOR", "STATUS", "TOPIC_QOS", "TRAJECTORY"]
+__all__ = ["COMMAND", "LATCHED", "POSE", "SENSOR", "STATUS", "TOPIC_QOS", "TRACKS", "TRAJECTORY"]
 
 #: Camera frames: best effort, keep the newest few; a late frame is worthless.
 SENSOR: QoSProfile = qos_profile_sensor_data
@@ -30,6 +30,10 @@ POSE = QoSProfile(
     reliability=QoSReliabilityPolicy.RELIABLE,
     durability=QoSDurabilityPolicy.VOLATILE,
 )
+
+#: Obstacle tracks: a stream like the poses (reliable, shallow, not latched: a late joiner waits
+#: for the next frame's estimates rather than acting on old ones).
+TRACKS = POSE
 
 #: Wheel commands: reliable, shallow, never latched (a stale command must not replay).
 COMMAND = QoSProfile(
@@ -61,6 +65,7 @@ TOPIC_QOS: dict[str, QoSProfile] = {
     "robot_pose": POSE,
     "ground_truth_pose": POSE,
     "obstacles": LATCHED,
+    "obstacle_tracks": TRACKS,
     "goal_pose": LATCHED,
     "feasible_sets": LATCHED,
     "global_path": LATCHED,
