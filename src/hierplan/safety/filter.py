@@ -11,8 +11,9 @@ never the planners' code, so a planner bug cannot hide in it.
 
 **Prediction.** For a command (rim speeds ``l``, ``r``) the robot's motion is predicted from the
 newest pose: from the pose's stamp to now the wheels keep the speeds the filter estimates the
-motors have (its own past outputs, ramped at the motors' rate); then for ``hold_time`` they ramp
-toward the command; then each wheel ramps to rest at ``deceleration`` (the Qwerk's per-motor
+motors have (its own past outputs, ramped at the motors' rate); for ``latency`` more they keep
+ramping toward the last output (the command is still on its way to the motors); then for
+``hold_time`` they ramp toward the command; then each wheel ramps to rest at ``deceleration`` (the Qwerk's per-motor
 ramp, :func:`motor_deceleration`). Poses follow the exact arcs of
 :func:`hierplan.kinematics.step` every ``dt``.
 
@@ -22,7 +23,10 @@ ramp, :func:`motor_deceleration`). Poses follow the exact arcs of
 the field edges, must stay at least ``safety_distance`` (plus half the largest step between
 samples, so nothing is missed between them). A robot already closer than that is not trapped:
 a command whose predicted clearance never drops below the clearance it has now (a turn on the
-spot, driving away) is allowed.
+spot, driving away) is allowed. After the filter limited or stopped a command for clearance it
+holds ``release`` more until the robot is ``2 release`` beyond the safety distance again: a
+noisy pose that shows the robot a little farther away than it is must not let it creep in, one
+lucky measurement after another.
 
 **Decision.** A command whose prediction stays clear passes unchanged (the same floats). Else
 both wheels are scaled by the largest ``k`` in [0, 1] that keeps the prediction clear (the same
@@ -85,12 +89,17 @@ class FilterConfig:
 
     Attributes:
         safety_distance: the clearance (m, >= 0) the disc must keep over the braking horizon.
+        latency: how long (s, >= 0) an output takes to reach the motors (transport, the
+            bridge, the motor controller's cycle); until then the last output stays in force.
         hold_time: how long (s, >= 0) a command is assumed to stay in force before braking
             (the next command's period plus its latency).
         deceleration: each wheel's ramp (m/s^2 of rim speed, > 0), up and down.
         pose_timeout: a pose stamped longer ago than this (s, > 0) stops the robot.
         command_timeout: :meth:`SafetyFilter.tick` re-checks a command this long (s, > 0) after
             it arrived (the bridge's watchdog stops the motors after its own timeout).
+        release: after an intervention for clearance, the extra clearance (m, >= 0) commands
+            must keep until the robot is twice that beyond the safety distance again (about
+            three standard deviations of the pose noise).
         dt: prediction step (s, > 0).
         bisection_steps: halvings of the scale interval (>= 1; 10 resolve 1/1024).
 
@@ -99,20 +108,24 @@ class FilterConfig:
     """
 
     safety_distance: float = DEFAULT_SAFETY_DISTANCE
+    latency: float = 0.02
     hold_time: float = 0.1
     deceleration: float = field(default_factory=lambda: motor_deceleration(DriveConfig()))
     pose_timeout: float = 0.5
     command_timeout: float = 0.3
+    release: float = 0.003
     dt: float = 0.01
     bisection_steps: int = 10
 
     def __post_init__(self) -> None:
         for name, positive in (
             ("safety_distance", False),
+            ("latency", False),
             ("hold_time", False),
             ("deceleration", True),
             ("pose_timeout", True),
             ("command_timeout", True),
+            ("release", False),
             ("dt", True),
         ):
             v = getattr(self, name)
@@ -233,6 +246,7 @@ class SafetyFilter:
         self._target = (0.0, 0.0)
         self._last_in: tuple[float, float, float] | None = None  # left, right, arrival time
         self._last_out: FilterOutput | None = None
+        self._latched = False  # limited or stopped for clearance, not yet released
 
     # ----- inputs ---------------------------------------------------------------------------------
 
@@ -247,11 +261,11 @@ class SafetyFilter:
 
     def on_obstacles(
         self,
-        polygons: Sequence[ArrayLike],
+        polygons: Sequence[ConvexPolygon | ArrayLike],
         ids: Sequence[int] | None = None,
         outline_bound: float = 0.0,
     ) -> str | None:
-        """The perceived map: convex obstacle pieces (vertex arrays, m, ``map``), their ids
+        """The perceived map: convex obstacle pieces (polygons or vertex loops, m, ``map``), their ids
         (default 0..n-1) and the bound (m) by which a real obstacle may reach beyond its pieces.
 
         Returns why the list was refused (a bad polygon or bound, mismatched ids, or an empty
@@ -268,7 +282,11 @@ class SafetyFilter:
         pieces = []
         for oid, verts in zip(ids, polygons, strict=True):
             try:
-                poly = ConvexPolygon.from_vertices(verts)
+                poly = (
+                    verts
+                    if isinstance(verts, ConvexPolygon)
+                    else ConvexPolygon.from_vertices(verts)
+                )
             except PolygonError as exc:
                 return f"obstacles: obstacle {oid}: {exc}"
             c = poly.vertices.mean(axis=0)
@@ -378,6 +396,8 @@ class SafetyFilter:
             return FilterOutput(left, right, status, message or "clear")
         if status is not Status.OK:
             return FilterOutput(0.0, 0.0, status, message, 0.0, True, kind)
+        if self._latched and self._start_excess() >= 2.0 * self.config.release:
+            self._latched = False
         clean = sanitize_wheel_speeds(left, right, self._drive)
         cl, cr = clean.left, clean.right
         ok, _ = self._check(cl, cr, now)
@@ -398,6 +418,7 @@ class SafetyFilter:
                 else:
                     hi = mid
         _, why = self._check(hi * cl, hi * cr, now)
+        self._latched = True
         if lo == 0.0:
             return FilterOutput(
                 0.0, 0.0, Status.INVALID_INPUT, f"stopped: {why}", 0.0, True, "stopped"
@@ -440,6 +461,7 @@ class SafetyFilter:
 
         age = min(max(now - self._pose_stamp, 0.0), cfg.pose_timeout)
         run(age, vl, vr)  # what the motors did since the pose was measured
+        run(cfg.latency, *self._target)  # the last output, until this one arrives
         run(cfg.hold_time, left, right)
         run(max(abs(vl), abs(vr)) / acc, 0.0, 0.0)
         return np.asarray(times), np.asarray(pts, dtype=np.float64)
@@ -455,7 +477,8 @@ class SafetyFilter:
         slack = 0.5 * float(steps.max()) if steps.size else 0.0
         # A sample is fine when it keeps the safety distance (with the slack for what may lie
         # between samples), or when it is no closer than the robot is now.
-        bad = (ahead - slack < 0.0) & (ahead < start - 1e-9)
+        floor = self.config.release if self._latched else 0.0
+        bad = (ahead - slack < floor) & (ahead < start - 1e-9)
         if not bad.any():
             return True, ""
         worst = int(np.argmin(np.where(bad, ahead, np.inf)))
@@ -463,6 +486,13 @@ class SafetyFilter:
         what = names[worst + 1]
         d = self.config.safety_distance
         return False, f"{what} within the safety distance {d:g} m in {max(when, 0.0):.2f} s"
+
+    def _start_excess(self) -> float:
+        """The excess (m) over the safety distance at the newest pose (see :meth:`_excess`)."""
+        if self._pose is None:
+            return -math.inf
+        pts = np.array([self._pose[:2]], dtype=np.float64)
+        return float(self._excess(np.array([self._pose_stamp]), pts)[0][0])
 
     def _excess(self, times: FloatArray, pts: FloatArray) -> tuple[FloatArray, list[str]]:
         """Per sample, the least of (clearance - safety distance) over every obstacle and the

@@ -20,7 +20,14 @@ One discrete-event loop on simulated time drives the same objects the nodes driv
   with the node defaults;
 - the scenario's tuning of the planners from :func:`hierplan.runtime.graph.scenario_params`,
   the same as the node graph's;
-- the follower's wheel commands at ``control_rate`` (50 Hz), its period ticks every ``dT``.
+- the follower's wheel commands at ``control_rate`` (50 Hz), its period ticks every ``dT``;
+- with ``safety_filter`` (default), the last-line safety filter
+  (:class:`~hierplan.safety.SafetyFilter`, the ``safety_filter`` node's executive) between the
+  follower's commands and the bridge's path, fed the same poses (with their stamps) and map as
+  the planners; its interventions are counted in the run (``filter_interventions``);
+- with ``adversary``, a deliberately bad command stream replaces the follower's (``ahead``: both
+  wheels at full speed; ``toward``: steering at the nearest obstacle; ``random``: random wheel
+  pairs within the limits held 0.5 s each, seeded), to test that the filter prevents contact.
 
 Latency model (modelled, never measured, so a run is deterministic for its seed): a pose
 reaches the planners ``pose_latency`` after the frame's stamp (render, transport, localise);
@@ -47,6 +54,7 @@ import numpy as np
 import hierplan.grid  # noqa: F401 -- registers the "unknown" planner
 from hierplan.planning.executive import GlobalExecutive, GlobalExecutiveConfig, GlobalOutput
 from hierplan.runtime.graph import scenario_params
+from hierplan.safety import FilterConfig, SafetyFilter
 from hierplan.status import Status
 from hierplan.terk.motor import DriveConfig, sanitize_wheel_speeds, speed_command
 from hierplan.terk.physics import QwerkModel
@@ -74,6 +82,10 @@ class SimConfig:
         pose_noise: standard deviations of the ground-truth pose noise (m, rad).
         wheel_noise: standard deviation of each turning wheel's speed noise, m/s.
         stall_time: at rest this long, away from the goal: the run ends ``stopped``, s.
+        safety_filter: run the safety filter between the follower and the bridge's path.
+        filter_config: its settings (``None``: the defaults, as the node's).
+        adversary: ``""`` (the follower drives), or a bad command stream that replaces the
+            follower's: ``ahead``, ``toward`` or ``random`` (see the module docstring).
     """
 
     unknown: bool = False
@@ -89,6 +101,17 @@ class SimConfig:
     pose_noise: tuple[float, float] = (0.001, math.radians(0.3))
     wheel_noise: float = 0.0
     stall_time: float = 20.0
+    safety_filter: bool = True
+    filter_config: FilterConfig | None = None
+    adversary: str = ""
+
+    def __post_init__(self) -> None:
+        if self.adversary not in ADVERSARIES:
+            raise ValueError(f"adversary: one of {sorted(ADVERSARIES)}, got {self.adversary!r}")
+
+
+#: The bad command streams of :attr:`SimConfig.adversary` ("" is none).
+ADVERSARIES = frozenset({"", "ahead", "toward", "random"})
 
 
 #: Ground truth at one control tick: time (s), pose (m, rad), wheel command (m/s).
@@ -116,6 +139,13 @@ class SimRun:
     #: The last plan the follower got: feasible sets (vertex lists) and waypoints, m.
     feasible_sets: list[list[list[float]]] = field(default_factory=list)
     waypoints: list[list[float]] = field(default_factory=list)
+    #: Whether the safety filter ran; commands it changed (every kind), of them stops, the
+    #: least scale it applied, and the count per kind (:class:`~hierplan.safety.FilterStats`).
+    safety_filter: bool = False
+    filter_interventions: int = 0
+    filter_stops: int = 0
+    filter_min_scale: float = 1.0
+    filter_kinds: dict[str, int] = field(default_factory=dict)
 
     @property
     def reached_goal(self) -> bool:
@@ -145,6 +175,11 @@ class SimRun:
             "solve_ms": [round(v, 4) for v in self.solve_ms],
             "feasible_sets": self.feasible_sets,
             "waypoints": self.waypoints,
+            "safety_filter": self.safety_filter,
+            "filter_interventions": self.filter_interventions,
+            "filter_stops": self.filter_stops,
+            "filter_min_scale": self.filter_min_scale,
+            "filter_kinds": dict(self.filter_kinds),
         }
 
 
@@ -180,10 +215,14 @@ class _Stack:
             min_wheel_speed=r.min_wheel_speed,
         )
         self.model = QwerkModel(world, self.drive, wheel_noise=cfg.wheel_noise, seed=cfg.seed)
+        self.filter = (
+            SafetyFilter(r, world.field_size, cfg.filter_config) if cfg.safety_filter else None
+        )
         self.replans = 0
         self.requests = 0
         self.global_status = ("", "")
         self.last_plan: Any = None
+        self.bad: tuple[float, float, float] | None = None  # the random adversary: until, l, r
 
     def deliver(self, out: GlobalOutput) -> None:
         """A global output: its plan to the follower, its status to the record."""
@@ -234,6 +273,8 @@ def _run(world: World, cfg: SimConfig, run: SimRun) -> None:
     if camera is None:
         known = world.at(0.0)
         stack.deliver(gex.on_obstacles(list(known.obstacles), list(known.obstacle_ids), 0.0))
+        if stack.filter is not None:
+            stack.filter.on_obstacles(list(known.obstacles), list(known.obstacle_ids))
     straight = math.dist(world.start[:2], world.goal)
     t_max = cfg.t_max if cfg.t_max is not None else 3.0 * straight / r.max_wheel_speed + 60.0
     period = follower.config.rhc.period
@@ -257,6 +298,8 @@ def _run(world: World, cfg: SimConfig, run: SimRun) -> None:
 
     def wake_solver(now: float, trigger: Trigger) -> None:
         nonlocal solver_busy
+        if cfg.adversary:
+            return  # the adversary drives: the follower's solves would change nothing
         wake.add(trigger)
         if not solver_busy:
             solver_busy = True
@@ -312,8 +355,12 @@ def _run(world: World, cfg: SimConfig, run: SimRun) -> None:
             if pose is None:
                 polys, ids, bound = extra
                 stack.deliver(gex.on_obstacles(polys, ids, t, outline_bound=bound))
+                if stack.filter is not None:
+                    stack.filter.on_obstacles(polys, ids, outline_bound=bound)
                 continue
             stack.deliver(gex.on_pose(pose, t))
+            if stack.filter is not None:
+                stack.filter.on_pose(pose[0], pose[1], pose[2], extra)
             if follower.on_pose(pose, stamp=extra, now=t):
                 wake_solver(t, Trigger.POSE)
         elif kind == _PERIOD:
@@ -327,8 +374,8 @@ def _run(world: World, cfg: SimConfig, run: SimRun) -> None:
                 out = follower.tick(t, trigger)
                 if out.report is not None and out.report.solve_ms > 0:
                     run.solve_ms.append(out.report.solve_ms)
-                if out.command is not None:
-                    cmd = _send(stack, run, out.command.left, out.command.right)
+                if out.command is not None and not cfg.adversary:
+                    cmd = _send(stack, run, out.command.left, out.command.right, t)
                 if out.replan is not None:
                     stack.requests += 1
                     stack.deliver(gex.on_replan_request("/rhc_planner", out.replan.reason, t))
@@ -338,7 +385,8 @@ def _run(world: World, cfg: SimConfig, run: SimRun) -> None:
                 push(t + cfg.solve_latency, _SOLVE)
         elif kind == _CONTROL:
             c = follower.command(t)
-            cmd = _send(stack, run, c.left, c.right)
+            wheels = (c.left, c.right) if not cfg.adversary else _adversary(stack, t, rng)
+            cmd = _send(stack, run, *wheels, t)
             p = model.pose
             run.samples.append(SimSample(t, p.x, p.y, p.theta, *cmd))
             push(t + 1.0 / cfg.control_rate, _CONTROL)
@@ -348,6 +396,12 @@ def _run(world: World, cfg: SimConfig, run: SimRun) -> None:
         run.waypoints = np.asarray(stack.last_plan.waypoints).round(6).tolist()
     run.statuses = {"rhc_planner": "{}: {}".format(*_pair(follower.status)),
                     "global_planner": "{}: {}".format(*stack.global_status)}  # fmt: skip
+    if stack.filter is not None:
+        stats = stack.filter.stats
+        run.safety_filter = True
+        run.filter_interventions, run.filter_stops = stats.interventions, stats.stops
+        run.filter_min_scale, run.filter_kinds = stats.min_scale, dict(stats.by_kind)
+        run.statuses["safety_filter"] = "{}: {}".format(*_pair(stack.filter.status))
 
 
 def _pair(status: tuple[Status, str]) -> tuple[str, str]:
@@ -360,17 +414,48 @@ def _statuses(stack: _Stack) -> str:
     return f"rhc_planner {code.name}: {why}; global_planner {g_code}: {g_why}"
 
 
-def _send(stack: _Stack, run: SimRun, left: float, right: float) -> tuple[float, float]:
-    """The bridge's path: count a command outside the limits, sanitise, send over 'Ice'."""
+def _send(stack: _Stack, run: SimRun, left: float, right: float, now: float) -> tuple[float, float]:
+    """Count a command outside the limits, the safety filter when on, then the bridge's path:
+    sanitise, send over 'Ice'. Returns the rim speeds sent (m/s)."""
     r = stack.world.robot
     if (left, right) != (0.0, 0.0) and not all(
         math.isfinite(v) and r.min_wheel_speed - 1e-9 <= v <= r.max_wheel_speed + 1e-9
         for v in (left, right)
     ):
         run.wheel_violations += 1
+    if stack.filter is not None:
+        out = stack.filter.on_command(left, right, now)
+        left, right = out.left, out.right
     safe = sanitize_wheel_speeds(left, right, stack.drive)
     stack.model.apply(speed_command(stack.drive, safe.left, safe.right))
     return safe.left, safe.right
+
+
+def _adversary(stack: _Stack, t: float, rng: np.random.Generator) -> tuple[float, float]:
+    """The bad command of ``stack.cfg.adversary`` at ``t`` (s), from the ground-truth pose."""
+    r = stack.world.robot
+    vmax = r.max_wheel_speed
+    kind = stack.cfg.adversary
+    if kind == "ahead":
+        return vmax, vmax
+    if kind == "random":
+        if stack.bad is None or t >= stack.bad[0]:
+            pair = rng.uniform(r.min_wheel_speed, vmax, 2)
+            stack.bad = (t + 0.5, float(pair[0]), float(pair[1]))
+        return stack.bad[1], stack.bad[2]
+    # "toward": a proportional heading controller at full speed on the nearest obstacle.
+    p = stack.model.pose
+    field_now = stack.world.at(t)
+    if not field_now.obstacles:
+        return vmax, vmax
+    c = min(
+        (poly.vertices.mean(axis=0) for poly in field_now.obstacles),
+        key=lambda v: math.hypot(v[0] - p.x, v[1] - p.y),
+    )
+    err = math.atan2(c[1] - p.y, c[0] - p.x) - p.theta
+    err = math.atan2(math.sin(err), math.cos(err))
+    turn = max(-1.0, min(1.0, 2.0 * err)) * vmax
+    return min(vmax, vmax - turn), min(vmax, vmax + turn)
 
 
 def _noisy(

@@ -68,6 +68,7 @@ ROW_KEYS = (
     "min_clearance",
     "time_to_goal",
     "wheel_violations",
+    "filter_interventions",
     "reason",
     "wall_time",
     "command",
@@ -99,6 +100,8 @@ class SimResult(Protocol):
     def time_to_goal(self) -> float | None: ...
     @property
     def wheel_violations(self) -> int: ...
+    @property
+    def filter_interventions(self) -> int: ...
     @property
     def wall_time(self) -> float: ...
     def to_record(self) -> dict[str, Any]: ...
@@ -285,6 +288,7 @@ def _row(job: WorldJob, options: SweepOptions, **values: Any) -> dict[str, Any]:
         "min_clearance": None,
         "time_to_goal": None,
         "wheel_violations": 0,
+        "filter_interventions": 0,
         "reason": "",
         "wall_time": 0.0,
         "command": repro_command(job, options),
@@ -317,6 +321,7 @@ def _run_one(job: WorldJob, options: SweepOptions, sim: Simulator) -> dict[str, 
             min_clearance=_finite(run.min_clearance),
             time_to_goal=_finite(run.time_to_goal),
             wheel_violations=int(run.wheel_violations),
+            filter_interventions=int(run.filter_interventions),
             reason=str(run.reason),
             wall_time=round(time.monotonic() - t0, 3),
         )
@@ -501,6 +506,17 @@ def _stats(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
     }
 
 
+def _filter_stats(rows: Sequence[dict[str, Any]]) -> dict[str, int]:
+    """The safety filter over ``rows``: commands it changed, the runs in which it changed any,
+    and of them the runs that reached the goal (target: none)."""
+    fired = [r for r in rows if r.get("filter_interventions", 0)]
+    return {
+        "interventions": sum(int(r.get("filter_interventions", 0)) for r in rows),
+        "runs_fired": len(fired),
+        "fired_at_goal": sum(1 for r in fired if r["reached_goal"]),
+    }
+
+
 def summarise(
     rows: Sequence[dict[str, Any]], skipped: Sequence[SkippedWorld] = ()
 ) -> dict[str, Any]:
@@ -519,6 +535,7 @@ def summarise(
             if not r["reached_goal"]
         ],
         "skipped": len(skipped),
+        "filter": _filter_stats(rows),
     }
 
 
@@ -548,6 +565,11 @@ def format_summary(result: SweepResult) -> str:
     for n, st in s["by_obstacles"].items():
         lines.append(line(n, st))
     lines.append(line("total", s["total"]))
+    f = s["filter"]
+    lines.append(
+        f"safety filter: {f['interventions']} commands changed in {f['runs_fired']} runs, "
+        f"{f['fired_at_goal']} of them at the goal"
+    )
     if s["failures"]:
         lines.append(f"\n{len(s['failures'])} failed:")
         for f in s["failures"]:

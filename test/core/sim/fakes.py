@@ -31,6 +31,7 @@ class FakeRun:
     sim_time: float
     wall_time: float
     config: FakeConfig
+    filter_interventions: int = 0
 
     def to_record(self) -> dict[str, Any]:
         return {"status": self.outcome, "seed": self.config.seed, "samples": [float("nan")]}

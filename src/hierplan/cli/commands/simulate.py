@@ -114,6 +114,6 @@ def run(args: argparse.Namespace) -> int:
         f"{res.wall_time:.1f} s ({res.sim_time / max(res.wall_time, 1e-9):.1f}x real time), "
         f"{len(res.solve_ms)} solves (p50 {p50:.1f} ms, p99 {p99:.1f} ms), {res.replans} plans, "
         f"min clearance {res.min_clearance:.3f} m, {res.wheel_violations} wheel commands out "
-        "of bounds"
+        f"of bounds, {res.filter_interventions} changed by the safety filter"
     )
     return EXIT_OK if res.reached_goal else EXIT_NO_ANSWER
