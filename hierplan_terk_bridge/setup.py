@@ -10,6 +10,7 @@ PACKAGE = "hierplan_terk_bridge"
 NODES: dict[str, str] = {
     "terk_bridge": "hierplan_terk_bridge.terk_bridge:main",
     "qwerk_emulator": "hierplan_terk_bridge.qwerk_emulator:main",
+    "safety_filter": "hierplan_terk_bridge.safety_filter:main",
 }
 
 setup(

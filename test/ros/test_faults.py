@@ -105,9 +105,10 @@ def test_with_30_percent_camera_frame_loss_the_robot_still_reaches_the_goal(
 def test_a_foreign_wheel_speeds_publisher_never_drives_the_robot_and_it_then_reaches_the_goal(
     tmp_path: Path,
 ) -> None:
-    """Full-speed commands from a second publisher while the graph drives: the bridge stops
-    the motors (one commander), so the robot comes to rest instead of following them; once the
-    stranger is gone the graph drives on to the goal."""
+    """Full-speed commands from a second publisher while the graph drives: the safety filter
+    (the bridge when it runs without one) stops the motors (one commander), so the robot comes
+    to rest instead of following them; once the stranger is gone the graph drives on to the
+    goal."""
     rng = np.random.default_rng(5)
     wheels = topic("wheel_speeds")
     with FaultRig(tmp_path, time_scale=2.0) as rig:
@@ -115,9 +116,11 @@ def test_a_foreign_wheel_speeds_publisher_never_drives_the_robot_and_it_then_rea
         t0 = time.time()
         rig.publish(wheels, hostile("wheel_speeds", rig.world, rig.now_stamp(), rng, "wrong"))
         rig.wait(
-            lambda: bool(rig.status_since(t0, "terk_bridge", (2,))),
+            lambda: any(
+                "2 publishers on wheel_speeds" in m[3] for m in rig.status_since(t0, "", (2,))
+            ),
             60.0,
-            "the bridge's INVALID_INPUT (two publishers)",
+            "the safety filter's (or the bridge's) INVALID_INPUT (two publishers)",
         )
         # While the stranger keeps publishing, the robot comes to rest and stays there.
         deadline = time.monotonic() + 60.0

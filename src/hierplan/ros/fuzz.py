@@ -63,12 +63,14 @@ class Topic:
 SUBSCRIBED: tuple[Topic, ...] = (
     Topic("ground_truth_pose", "PoseStamped", POSE, ("sim_camera",)),
     Topic("image_raw", "Image", SENSOR, ("localiser",)),
-    Topic("obstacles", "ObstacleArray", LATCHED, ("global_planner",)),
-    Topic("robot_pose", "PoseStamped", POSE, ("global_planner", "rhc_planner")),
+    Topic("obstacles", "ObstacleArray", LATCHED, ("global_planner", "safety_filter")),
+    Topic("robot_pose", "PoseStamped", POSE, ("global_planner", "rhc_planner", "safety_filter")),
     Topic("goal_pose", "PoseStamped", LATCHED, ("global_planner",)),
     Topic("replan_request", "PlannerStatus", COMMAND, ("global_planner",)),
     Topic("feasible_sets", "FeasibleSetArray", LATCHED, ("rhc_planner",)),
-    Topic("wheel_speeds", "WheelSpeeds", COMMAND, ("terk_bridge",)),
+    # The bridge takes wheel_speeds directly only when the graph runs without the safety filter.
+    Topic("wheel_speeds", "WheelSpeeds", COMMAND, ("safety_filter", "terk_bridge")),
+    Topic("wheel_speeds_safe", "WheelSpeeds", COMMAND, ("terk_bridge",)),
 )
 
 _BAD_FLOATS = (math.nan, math.inf, -math.inf, 1e308, -1e308, 1e-320)
@@ -289,6 +291,7 @@ _BUILDERS: dict[str, Callable[..., Any]] = {
     "feasible_sets": _feasible_sets,
     "replan_request": _replan,
     "wheel_speeds": _wheels,
+    "wheel_speeds_safe": _wheels,
 }
 
 

@@ -1,7 +1,11 @@
 """The closed-loop node graph of the paper's experiments (Sec. IV.D), as process specs.
 
-sim_camera -> localiser -> global_planner -> rhc_planner -> terk_bridge -> (Ice on 127.0.0.1)
--> qwerk_emulator -> ground_truth_pose -> sim_camera.
+sim_camera -> localiser -> global_planner -> rhc_planner -> [safety_filter] -> terk_bridge ->
+(Ice on 127.0.0.1) -> qwerk_emulator -> ground_truth_pose -> sim_camera.
+
+With ``GraphConfig.safety_filter`` (default) the ``safety_filter`` node sits between the
+rhc_planner's ``wheel_speeds`` and the bridge, which is remapped to take ``wheel_speeds_safe``;
+without it the bridge takes ``wheel_speeds`` directly.
 
 :func:`scenario_graph` returns the :class:`~hierplan.runtime.procman.NodeSpec` list in start
 order (the emulator first, so the bridge finds its Ice adapter) with stop groups that end the
@@ -29,7 +33,9 @@ __all__ = [
     "DDS_ENV",
     "DDS_PROFILE",
     "DEFAULT_GRID",
+    "FILTERED_COMMANDS",
     "NODE_PACKAGES",
+    "OPTIONAL_NODES",
     "STOP_GROUPS",
     "GraphConfig",
     "free_port",
@@ -45,8 +51,14 @@ NODE_PACKAGES: dict[str, tuple[str, str]] = {
     "sim_camera": ("hierplan_vision", "sim_camera"),
     "localiser": ("hierplan_vision", "localiser"),
     "global_planner": ("hierplan_global", "global_planner"),
+    "safety_filter": ("hierplan_terk_bridge", "safety_filter"),
     "rhc_planner": ("hierplan_mid", "rhc_planner"),
 }
+
+#: The nodes that run only when :attr:`GraphConfig.safety_filter` is on.
+OPTIONAL_NODES = frozenset({"safety_filter"})
+#: The bridge's remap onto the filter's output when the filter runs.
+FILTERED_COMMANDS = {"wheel_speeds": "wheel_speeds_safe"}
 
 #: Stop order: command producers first, the bridge next (MotorOff over Ice), the emulator last.
 STOP_GROUPS: dict[str, int] = {
@@ -54,6 +66,7 @@ STOP_GROUPS: dict[str, int] = {
     "localiser": 0,
     "global_planner": 0,
     "rhc_planner": 0,
+    "safety_filter": 0,
     "terk_bridge": 1,
     "qwerk_emulator": 2,
 }
@@ -111,7 +124,8 @@ class GraphConfig:
     time; ``ice_port``: the emulator's port on 127.0.0.1 (``None``: a free one);
     ``params``: extra parameters per node name, overriding the defaults; ``safety_margin``
     (m): added to the robot radius the planners plan for (``None``: :data:`SAFETY_MARGIN`),
-    room for localisation and tracking error.
+    room for localisation and tracking error; ``safety_filter``: run the ``safety_filter`` node
+    between the rhc_planner and the bridge (the bridge then takes ``wheel_speeds_safe``).
     """
 
     world: str | None = None
@@ -120,6 +134,7 @@ class GraphConfig:
     ice_port: int | None = None
     params: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
     safety_margin: float | None = None
+    safety_filter: bool = True
 
 
 #: The unknown-map grid when a world has no ``unknown`` section: the paper's 50 x 50 cells and a
@@ -157,7 +172,8 @@ def scenario_params(world: World, unknown: bool) -> dict[str, dict[str, Any]]:
 
 
 def scenario_graph(cfg: GraphConfig, root: Path | None = None) -> list[NodeSpec]:
-    """The six node processes of the closed loop, in start order.
+    """The node processes of the closed loop (six, seven with the safety filter), in start
+    order.
 
     Raises :class:`GraphError` for an invalid world, time scale or node name in ``params``.
     """
@@ -207,6 +223,15 @@ def scenario_graph(cfg: GraphConfig, root: Path | None = None) -> list[NodeSpec]
             "max_wheel_speed": float(r.max_wheel_speed),
             "min_wheel_speed": float(r.min_wheel_speed),
         },
+        # The bare robot: the filter keeps its own safety_distance (default inside the margin).
+        "safety_filter": {
+            "robot_radius": float(r.radius),
+            "wheel_radius": float(r.wheel_radius),
+            "wheel_separation": float(r.wheel_separation),
+            "max_wheel_speed": float(r.max_wheel_speed),
+            "min_wheel_speed": float(r.min_wheel_speed),
+            "field_size": [float(world.width), float(world.height)],
+        },
     }
     if cfg.time_scale > 1.0:
         # Faster than real time the machine has the same wall-clock budget: keep the wall rate
@@ -216,16 +241,22 @@ def scenario_graph(cfg: GraphConfig, root: Path | None = None) -> list[NodeSpec]
         params["sim_camera"]["rate"] = max(5.0, 30.0 / k)
         params["qwerk_emulator"]["rate"] = max(20.0, 100.0 / k)
         params["rhc_planner"]["command_rate"] = max(10.0, 50.0 / k)
+        params["safety_filter"]["rate"] = max(10.0, 50.0 / k)
     for node, extra in scenario_params(world, cfg.unknown).items():
         params[node].update(extra)
     specs = []
     for name, (package, executable) in NODE_PACKAGES.items():
+        if name in OPTIONAL_NODES and not cfg.safety_filter:
+            continue
         p = params[name]
         if sim and name != "qwerk_emulator":
             # The emulator owns simulated time and publishes /clock; it keeps wall time itself.
             p["use_sim_time"] = True
         p.update(cfg.params.get(name, {}))
-        spec = ros_node_spec(name, package, executable, p, stop_group=STOP_GROUPS[name], root=root)
+        remaps = FILTERED_COMMANDS if name == "terk_bridge" and cfg.safety_filter else None
+        spec = ros_node_spec(
+            name, package, executable, p, remaps, stop_group=STOP_GROUPS[name], root=root
+        )
         if DDS_PROFILE_VAR not in os.environ:
             spec = dataclasses.replace(spec, env=dict(DDS_ENV))
         specs.append(spec)

@@ -53,7 +53,7 @@ from hierplan.kinematics import Pose2D, step
 from hierplan.safety.errors import SafetyConfigError
 from hierplan.status import Status
 from hierplan.terk.motor import DriveConfig, sanitize_wheel_speeds
-from hierplan.world import Robot
+from hierplan.world import MAP_FRAMES, Robot
 
 __all__ = [
     "DEFAULT_SAFETY_DISTANCE",
@@ -250,9 +250,14 @@ class SafetyFilter:
 
     # ----- inputs ---------------------------------------------------------------------------------
 
-    def on_pose(self, x: float, y: float, theta: float, stamp: float) -> str | None:
-        """The robot's pose (m, rad, frame ``map``) measured at ``stamp`` (s). Returns why it
-        was refused (non-finite; the previous pose is kept), else ``None``."""
+    def on_pose(
+        self, x: float, y: float, theta: float, stamp: float, frame: str = "map"
+    ) -> str | None:
+        """The robot's pose (m, rad, in ``frame``) measured at ``stamp`` (s). Returns why it
+        was refused (non-finite, or a frame other than ``map``/empty; the previous pose is
+        kept), else ``None``. A pose stamped before the newest one is ignored."""
+        if frame not in MAP_FRAMES:
+            return f"robot_pose: frame {frame!r}, expected 'map'"
         if not all(math.isfinite(v) for v in (x, y, theta, stamp)):
             return f"robot_pose: non-finite pose ({x!r}, {y!r}, {theta!r}) or stamp {stamp!r}"
         if stamp >= self._pose_stamp:
@@ -264,14 +269,17 @@ class SafetyFilter:
         polygons: Sequence[ConvexPolygon | ArrayLike],
         ids: Sequence[int] | None = None,
         outline_bound: float = 0.0,
+        frame: str = "map",
     ) -> str | None:
         """The perceived map: convex obstacle pieces (polygons or vertex loops, m, ``map``), their ids
         (default 0..n-1) and the bound (m) by which a real obstacle may reach beyond its pieces.
 
         Returns why the list was refused (a bad polygon or bound, mismatched ids, or an empty
-        list while a map is held: an empty list never replaces a map), else ``None``; a refused
-        list changes nothing.
+        list while a map is held: an empty list never replaces a map, a frame other than
+        ``map``/empty), else ``None``; a refused list changes nothing.
         """
+        if frame not in MAP_FRAMES:
+            return f"obstacles: frame {frame!r}, expected 'map'"
         if not (math.isfinite(outline_bound) and outline_bound >= 0.0):
             return f"obstacles: outline_bound must be finite and >= 0 m, got {outline_bound!r}"
         ids = list(range(len(polygons))) if ids is None else list(ids)

@@ -102,7 +102,7 @@ def _clear_outputs(out: Path) -> None:
 
 def _status_line(mon: Any) -> str:
     parts = []
-    for node in ("rhc_planner", "global_planner", "localiser", "terk_bridge"):
+    for node in ("rhc_planner", "global_planner", "localiser", "safety_filter", "terk_bridge"):
         st = next((v for k, v in mon.statuses.items() if k.endswith(node)), None)
         if st is not None:
             from hierplan.runtime.report import STATUS_NAMES
@@ -145,6 +145,7 @@ def run(args: argparse.Namespace) -> int:
             args.time_scale,
             params=parse_params(args.param),
             safety_margin=args.safety_margin,
+            safety_filter=args.safety_filter,
         )
         specs = scenario_graph(cfg)
     except GraphError as exc:

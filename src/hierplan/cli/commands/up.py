@@ -53,6 +53,12 @@ def add_graph_arguments(p: argparse.ArgumentParser) -> None:
         help="plan for the robot radius + M metres (default 0.02)",
     )
     p.add_argument(
+        "--no-safety-filter",
+        dest="safety_filter",
+        action="store_false",
+        help="run without the safety_filter node (the bridge takes wheel_speeds directly)",
+    )
+    p.add_argument(
         "-p",
         "--param",
         action="append",
@@ -124,6 +130,7 @@ def run(args: argparse.Namespace) -> int:
             args.time_scale,
             params=parse_params(args.param),
             safety_margin=args.safety_margin,
+            safety_filter=args.safety_filter,
         )
         specs = scenario_graph(cfg)
     except GraphError as exc:
