@@ -29,7 +29,8 @@ obstacle:
 - **deformed** outlines (area more than ``area_change`` off the track's last good outline: the
   robot covering part of it, two obstacles merging in the image) keep the track alive but do
   not update its filter nor replace its outline; a shape that stays changed for
-  ``reshape_after`` s becomes the track's outline (position re-initialised, velocity kept);
+  ``reshape_after`` s becomes the track's outline (position re-initialised, velocity kept),
+  unless it also covers another track's prediction (a merge);
 - **moving / static**: a static track turns moving when the velocity's Mahalanobis distance
   from zero, ``v^T P_vv^-1 v``, exceeds ``moving_chi2`` *and* its speed is at least
   ``min_speed`` (m/s), both for ``moving_hold`` s; a moving track turns static when the
@@ -242,6 +243,9 @@ class ObstacleTracker:
         self._tracks: dict[int, _State] = {}
         self._next = 0
         self._stamp: float | None = None
+        self._memo: dict[
+            tuple[int, ...], tuple[tuple[ConvexPolygon, ...], tuple[FloatArray, float]]
+        ] = {}
         #: Updates applied (frames whose stamp moved forward).
         self.updates = 0
         #: Frames ignored: stamp older than or equal to the last one.
@@ -342,18 +346,33 @@ class ObstacleTracker:
         self._stamp = float(stamp)
         self.updates += 1
         found = _group(polygons, groups)
-        measured = [_centroid_area(ps) for ps in found]
+        # (centroid, area) per obstacle; a reused outline (the same polygon objects as last
+        # frame) takes last frame's values: a polygon's area is not cached and costs ~0.1 ms.
+        memo = self._memo
+        self._memo = {}
+        measured = []
+        for ps in found:
+            key = tuple(id(p) for p in ps)
+            hit = memo.get(key)
+            got = hit[1] if hit is not None and all(
+                a is b for a, b in zip(hit[0], ps, strict=True)) else _centroid_area(ps)  # fmt: skip
+            self._memo[key] = (ps, got)
+            measured.append(got)
         tracks = list(self._tracks.values())
         for s in tracks:
             self._predict(s, dt)
             s.measured = False
         # The assignment: gated Mahalanobis costs, least total.
         cost = np.full((len(tracks), len(found)), _NO_PAIR)
+        near = self.match_distance
         for i, s in enumerate(tracks):
+            px, py = s.x[0], s.x[1]
             for j, (z, _) in enumerate(measured):
+                if abs(float(z[0]) - px) > near or abs(float(z[1]) - py) > near:
+                    continue
                 r = self._noise(s, self._reused(s, found[j]), stamp)
                 yx, yy, d2 = self._innovation(s, z, r)
-                if math.hypot(yx, yy) > self.match_distance:
+                if math.hypot(yx, yy) > near:
                     continue
                 if d2 <= self.gate_chi2 or _inside((s.x[0], s.x[1]), found[j]):
                     cost[i, j] = min(d2, _NO_PAIR / 10)
@@ -366,7 +385,12 @@ class ObstacleTracker:
         used_t = {i for i, _ in pairs}
         used_d = {j for _, j in pairs}
         for i, j in pairs:
-            self._hit(tracks[i], found[j], measured[j], stamp, full)
+            deformed = abs(measured[j][1] / tracks[i].area - 1.0) > self.area_change
+            merged = deformed and any(
+                k != i and t.confirmed and _inside((t.x[0], t.x[1]), found[j])
+                for k, t in enumerate(tracks)
+            )
+            self._hit(tracks[i], found[j], measured[j], stamp, full, merged)
         for i, s in enumerate(tracks):
             if i in used_t:
                 continue
@@ -415,7 +439,10 @@ class ObstacleTracker:
         measured: tuple[FloatArray, float],
         stamp: float,
         full: int,
+        merged: bool,
     ) -> None:
+        """``s`` matched ``pieces``; ``merged``: they also cover another track's prediction
+        (two obstacles one region in the image: never taken as the track's new shape)."""
         z, area = measured
         s.hits = ((s.hits << 1) | 1) & full
         s.confirmed = s.confirmed or s.hits.bit_count() >= self.confirm
@@ -424,7 +451,7 @@ class ObstacleTracker:
         if abs(area / s.area - 1.0) > self.area_change:
             if s.deformed_since is None:
                 s.deformed_since = stamp
-            if stamp - s.deformed_since < self.reshape_after:
+            if merged or stamp - s.deformed_since < self.reshape_after:
                 return  # keep the filter and the last good outline
             # The new shape stands: it is the outline now; restart the position there.
             s.x[0], s.x[1] = float(z[0]), float(z[1])
