@@ -146,6 +146,11 @@ class SimRun:
     filter_stops: int = 0
     filter_min_scale: float = 1.0
     filter_kinds: dict[str, int] = field(default_factory=dict)
+    #: With the camera and moving obstacles: the localiser's tracker against the truth, per
+    #: frame and moving obstacle, |estimated - true velocity| (m/s; p50, p95; None: no
+    #: sample), and frames in which a never-moving obstacle's track was called moving.
+    track_velocity_error: tuple[float, float] | None = None
+    track_false_moving: int = 0
 
     @property
     def reached_goal(self) -> bool:
@@ -180,6 +185,8 @@ class SimRun:
             "filter_stops": self.filter_stops,
             "filter_min_scale": self.filter_min_scale,
             "filter_kinds": dict(self.filter_kinds),
+            "track_velocity_error": self.track_velocity_error,
+            "track_false_moving": self.track_false_moving,
         }
 
 
@@ -402,6 +409,14 @@ def _run(world: World, cfg: SimConfig, run: SimRun) -> None:
         run.filter_interventions, run.filter_stops = stats.interventions, stats.stops
         run.filter_min_scale, run.filter_kinds = stats.min_scale, dict(stats.by_kind)
         run.statuses["safety_filter"] = "{}: {}".format(*_pair(stack.filter.status))
+    if camera is not None:
+        errors = camera.velocity_errors
+        if errors:
+            run.track_velocity_error = (
+                float(np.percentile(errors, 50)),
+                float(np.percentile(errors, 95)),
+            )
+        run.track_false_moving = camera.false_moving
 
 
 def _pair(status: tuple[Status, str]) -> tuple[str, str]:
@@ -479,11 +494,17 @@ class _Camera:
         self.renderer = Renderer(world, cal, RenderOptions(noise=2.0, blur=0.7), markers)
         self.executive = LocaliserExecutive(Localiser(cal, markers, track=True))
         self.rng = rng
+        self.world = world
+        #: The tracker against the truth (see :attr:`SimRun.track_velocity_error`).
+        self.velocity_errors: list[float] = []
+        self.false_moving = 0
 
     def frame(
         self, truth: tuple[float, float, float], now: float
     ) -> tuple[tuple[float, float, float] | None, tuple[list[Any], list[int], float] | None]:
-        out = self.executive.on_frame(self.renderer.render(truth, self.rng, now), now)
+        out = self.executive.on_frame(self.renderer.render(truth, self.rng, now), now, stamp=now)
+        if out.tracks is not None and self.world.motions:
+            self._score(out.tracks, now)
         pose = None if out.pose is None else (out.pose.x, out.pose.y, out.pose.theta)
         obstacles = None
         if out.obstacles is not None:
@@ -491,3 +512,25 @@ class _Camera:
             # The bound the localiser node publishes with them (ObstacleArray.outline_bound).
             obstacles = (polys, [o.id for o in out.obstacles], self.executive.outline_bound)
         return pose, obstacles
+
+    def _score(self, tracks: list[Any], now: float) -> None:
+        """Each obstacle present at ``now`` against the track nearest its centroid (5 cm)."""
+        h = 1e-3
+        later = dict(self.world.obstacles_at(now + h))
+        moving = self.world.moving_ids
+        for oid, poly in self.world.obstacles_at(now):
+            c = np.asarray(poly.pieces[0].centroid) if len(poly.pieces) == 1 else None
+            if c is None:
+                a = np.array([p.area for p in poly.pieces])
+                c = (np.array([p.centroid for p in poly.pieces]) * a[:, None]).sum(0) / a.sum()
+            near = [t for t in tracks if math.dist(t.position, c) < 0.05]
+            if not near:
+                continue
+            track = min(near, key=lambda t: math.dist(t.position, c))
+            if oid not in moving:
+                self.false_moving += int(track.moving)
+                continue
+            shift = later[oid].pieces[0].centroid - poly.pieces[0].centroid
+            velocity = shift / h
+            if float(np.hypot(*velocity)) > 0.0:  # a waypoint mover may be at rest
+                self.velocity_errors.append(math.dist(track.velocity, velocity))
