@@ -38,7 +38,7 @@ def test_a_foreign_full_speed_commander_is_stopped_short_of_contact(tmp_path: Pa
     from hierplan_msgs.msg import WheelSpeeds
 
     wheels = topic("wheel_speeds")
-    with FaultRig(tmp_path, time_scale=2.0) as rig:
+    with FaultRig(tmp_path, time_scale=2.0, safety_filter=True) as rig:
         vmax = rig.world.robot.max_wheel_speed
         rig.wait(rig.moved, STARTUP, "the robot to start moving")
         # The follower is gone (its publisher forgotten within the graph's 5 s lease): the

@@ -79,7 +79,8 @@ class FaultRig:
 
     ``work``: directory for logs and the command log; ``world``: bundled name or path (needs a
     goal); ``respawn``: supervise with ``policy`` (``hierplan up --respawn``'s when ``None``);
-    ``params``: extra node parameters; ``time_scale`` as ``up``'s.
+    ``params``: extra node parameters; ``time_scale`` as ``up``'s; ``safety_filter``: run the
+    graph with the safety_filter node.
     """
 
     def __init__(
@@ -90,6 +91,7 @@ class FaultRig:
         params: dict[str, dict[str, Any]] | None = None,
         time_scale: float = 1.0,
         policy: RespawnPolicy | None = None,
+        safety_filter: bool = False,
     ) -> None:
         from hierplan.cli.commands.up import respawn_policy
 
@@ -99,7 +101,9 @@ class FaultRig:
         self.command_log = work / "commands.jsonl"
         merged: dict[str, dict[str, Any]] = {n: dict(p) for n, p in (params or {}).items()}
         merged.setdefault("qwerk_emulator", {})["command_log"] = str(self.command_log)
-        self.specs = scenario_graph(GraphConfig(world, time_scale=time_scale, params=merged))
+        self.specs = scenario_graph(
+            GraphConfig(world, time_scale=time_scale, params=merged, safety_filter=safety_filter)
+        )
         self.time_scale = time_scale
         if respawn and policy is None:
             policy = respawn_policy()

@@ -3,7 +3,8 @@
 sim_camera -> localiser -> global_planner -> rhc_planner -> [safety_filter] -> terk_bridge ->
 (Ice on 127.0.0.1) -> qwerk_emulator -> ground_truth_pose -> sim_camera.
 
-With ``GraphConfig.safety_filter`` (default) the ``safety_filter`` node sits between the
+With ``GraphConfig.safety_filter`` (off by default: in the DDS graph it has not yet been shown
+to stop a bad commander short of contact, see ``test/ros/test_safety_filter.py``) the ``safety_filter`` node sits between the
 rhc_planner's ``wheel_speeds`` and the bridge, which is remapped to take ``wheel_speeds_safe``;
 without it the bridge takes ``wheel_speeds`` directly.
 
@@ -134,7 +135,7 @@ class GraphConfig:
     ice_port: int | None = None
     params: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
     safety_margin: float | None = None
-    safety_filter: bool = True
+    safety_filter: bool = False
 
 
 #: The unknown-map grid when a world has no ``unknown`` section: the paper's 50 x 50 cells and a

@@ -30,7 +30,6 @@ def test_known_graph_order_groups_and_wiring(tmp_path: Path) -> None:
         "sim_camera",
         "localiser",
         "global_planner",
-        "safety_filter",
         "rhc_planner",
     ]
     groups = {s.name: s.stop_group for s in specs}
@@ -194,10 +193,11 @@ def test_every_node_loads_the_short_lease_dds_profile_unless_the_user_names_one(
     assert all(not s.env for s in specs)
 
 
-def test_the_safety_filter_sits_between_the_planner_and_the_bridge_unless_turned_off(
+def test_the_safety_filter_sits_between_the_planner_and_the_bridge_when_turned_on(
     tmp_path: Path,
 ) -> None:
-    by = {s.name: s for s in scenario_graph(GraphConfig(ice_port=12345), root=tmp_path)}
+    on = GraphConfig(ice_port=12345, safety_filter=True)
+    by = {s.name: s for s in scenario_graph(on, root=tmp_path)}
     assert by["safety_filter"].argv[0] == str(
         tmp_path / "install/hierplan_terk_bridge/lib/hierplan_terk_bridge/safety_filter"
     )
@@ -206,10 +206,10 @@ def test_the_safety_filter_sits_between_the_planner_and_the_bridge_unless_turned
     assert sf["field_size"] == "[3.6576,2.4384]"
     assert "wheel_speeds:=wheel_speeds_safe" in by["terk_bridge"].argv
     assert by["safety_filter"].stop_group < by["terk_bridge"].stop_group
-    off = {s.name: s for s in scenario_graph(GraphConfig(safety_filter=False), root=tmp_path)}
+    off = {s.name: s for s in scenario_graph(GraphConfig(), root=tmp_path)}
     assert "safety_filter" not in off
     assert not any("wheel_speeds_safe" in a for a in off["terk_bridge"].argv)
-    slow = scenario_graph(GraphConfig(time_scale=4.0), root=tmp_path)
+    slow = scenario_graph(GraphConfig(time_scale=4.0, safety_filter=True), root=tmp_path)
     sf4 = params_of(next(s for s in slow if s.name == "safety_filter").argv)
     assert sf4["use_sim_time"] == "true"
     assert float(sf4["rate"]) == pytest.approx(12.5)

@@ -53,10 +53,12 @@ def add_graph_arguments(p: argparse.ArgumentParser) -> None:
         help="plan for the robot radius + M metres (default 0.02)",
     )
     p.add_argument(
-        "--no-safety-filter",
-        dest="safety_filter",
-        action="store_false",
-        help="run without the safety_filter node (the bridge takes wheel_speeds directly)",
+        "--safety-filter",
+        action="store_true",
+        help=(
+            "run the safety_filter node between rhc_planner and terk_bridge (the bridge then "
+            "takes wheel_speeds_safe); off by default"
+        ),
     )
     p.add_argument(
         "-p",
