@@ -80,8 +80,10 @@ _RANGES: dict[str, tuple[float, float, float, str]] = {
     "max_wheel_speed": (0.1524, 0.01, 2.0, "maximum wheel rim speed, m/s"),
     "min_wheel_speed": (0.0, 0.0, 2.0, "minimum wheel rim speed, m/s (0: no reversing)"),
     "wheel_separation": (0.1397, 0.01, 2.0, "distance between the wheels, m"),
+    "max_wheel_acceleration": (Robot().max_wheel_acceleration, 0.01, 20.0, "rim acceleration the motors follow (at most their ramp), m/s^2"),
     "goal_tolerance": (0.05, 0.005, 1.0, "goal reached within this distance, m"),
     "pose_timeout": (_F.pose_timeout, 0.02, 30.0, "stop when no pose arrived for this long, s"),
+    "brake_after": (_F.brake_after, 0.0, 30.0, "brake along the trajectory when no pose arrived for this long, s; 0 off"),
     "waypoint_tolerance": (0.0, 0.0, 1.0, "waypoint simplification tolerance, m; 0 keeps all"),
     "stuck_time": (_F.stuck_time, 0.0, 30.0, "stopped with every solve failing this long: recover, s; 0 never"),
     "pivot_speed": (_F.pivot_speed, 0.005, 2.0, "rim speed of the moving wheel in a recovery pivot, m/s"),
@@ -177,12 +179,14 @@ class RhcPlannerNode(Node):
             wheel_separation=p("wheel_separation"),
             max_wheel_speed=p("max_wheel_speed"),
             min_wheel_speed=p("min_wheel_speed"),
+            max_wheel_acceleration=p("max_wheel_acceleration"),
         )
         ocp = OCPConfig(horizon=p("horizon"), solver=p("solver"), qp_solver=p("qp_solver"),
                         sqp_max_iter=p("sqp_max_iter"))  # fmt: skip
         rhc = RHCConfig(period=p("period"), goal_tolerance=p("goal_tolerance"), ocp=ocp)
         names = ("min_solve_interval", "pose_timeout", "stuck_time", "pivot_speed",
-                 "waypoint_tolerance", "waypoint_lookahead", "jump_slack", "retry_interval")  # fmt: skip
+                 "waypoint_tolerance", "waypoint_lookahead", "jump_slack", "retry_interval",
+                 "brake_after")  # fmt: skip
         rules = {n: float(p(n)) for n in names}
         return robot, FollowerConfig(rhc=rhc, solve_on_pose=bool(p("solve_on_pose")), **rules)
 

@@ -5,7 +5,8 @@ Format (every length in metres, angles in radians, speeds in m/s)::
     name: paper-known                 # optional
     field: [3.6576, 2.4384]           # width, height; the field is [0, w] x [0, h] in frame map
     robot: {radius: 0.09, wheel_radius: 0.0254, wheel_separation: 0.1397,
-            max_wheel_speed: 0.1524, min_wheel_speed: 0.0}   # rim speeds
+            max_wheel_speed: 0.1524, min_wheel_speed: 0.0,   # rim speeds
+            max_wheel_acceleration: 0.6}                     # optional, m/s^2
     start: [0.25, 0.25, 0.0]          # x, y, heading
     goal: [3.4, 2.19]                 # x, y
     obstacles:                        # simple polygons, vertices in either orientation
@@ -84,13 +85,20 @@ MAP_FRAMES = ("", "map")
 
 @dataclass(frozen=True)
 class Robot:
-    """Differential-drive robot geometry and wheel limits (metres, m/s rim speed)."""
+    """Differential-drive robot geometry and wheel limits (metres, m/s rim speed).
+
+    ``max_wheel_acceleration`` (m/s^2 of rim speed) is the rate the motors can follow: the
+    mid-level plans keep every wheel's acceleration within it, so ramp-limited motors track the
+    plan instead of lagging behind it. It must not exceed the motors' ramp (a Qwerk's default
+    16000 ticks/s^2 with 4096 ticks per revolution and the paper's 1 in wheels is 0.623 m/s^2).
+    """
 
     radius: float = 0.09
     wheel_radius: float = 0.0254
     wheel_separation: float = 0.1397
     max_wheel_speed: float = 0.1524
     min_wheel_speed: float = 0.0
+    max_wheel_acceleration: float = 0.6
 
 
 @dataclass(frozen=True)
@@ -397,7 +405,8 @@ def parse_world(data: Any, name: str = "world") -> World:
         raise WorldError(f"robot.{bad[0]}: unknown key (allowed: {', '.join(sorted(_ROBOT_KEYS))})")
     rvals = {k: _number(v, f"robot.{k}") for k, v in robot_raw.items()}
     robot = Robot(**rvals)
-    for k in ("radius", "wheel_radius", "wheel_separation", "max_wheel_speed"):
+    for k in ("radius", "wheel_radius", "wheel_separation", "max_wheel_speed",
+              "max_wheel_acceleration"):  # fmt: skip
         if getattr(robot, k) <= 0:
             raise WorldError(f"robot.{k}: must be positive, got {getattr(robot, k)}")
     if robot.min_wheel_speed < 0:

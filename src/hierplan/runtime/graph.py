@@ -153,7 +153,8 @@ def scenario_params(world: World, unknown: bool) -> dict[str, dict[str, Any]]:
     new cell; the follower aiming at the next centre, a few cm ahead, would crawl, so straight
     runs collapse to their ends (half a cell) and the first target is at least 4 cells along
     the path. A pose gap of 0.5 s on a loaded machine stopped the robot mid-turn in a 0.4 m
-    passage facing a wall it cannot turn from without reversing: the pose timeout is 1 s.
+    passage facing a wall it cannot turn from without reversing: the pose timeout is 1 s, and
+    the robot brakes on a late pose only after 0.5 s.
     """
     if not unknown:
         return {"global_planner": {}, "rhc_planner": {"horizon": 4.0}}
@@ -168,6 +169,7 @@ def scenario_params(world: World, unknown: bool) -> dict[str, dict[str, Any]]:
             "waypoint_tolerance": 0.5 * cell,
             "waypoint_lookahead": 4.0 * cell,
             "pose_timeout": 1.0,
+            "brake_after": 0.5,
         },
     }
 
@@ -223,6 +225,7 @@ def scenario_graph(cfg: GraphConfig, root: Path | None = None) -> list[NodeSpec]
             "wheel_separation": float(r.wheel_separation),
             "max_wheel_speed": float(r.max_wheel_speed),
             "min_wheel_speed": float(r.min_wheel_speed),
+            "max_wheel_acceleration": float(r.max_wheel_acceleration),
         },
         # The bare robot: the filter keeps its own safety_distance (default inside the margin).
         "safety_filter": {
@@ -242,6 +245,12 @@ def scenario_graph(cfg: GraphConfig, root: Path | None = None) -> list[NodeSpec]
         params["sim_camera"]["rate"] = max(5.0, 30.0 / k)
         params["qwerk_emulator"]["rate"] = max(20.0, 100.0 / k)
         params["rhc_planner"]["command_rate"] = max(10.0, 50.0 / k)
+        # Brake on a late pose only after three camera frames at the lowered rate.
+        from hierplan.trajectory.follower import FollowerConfig  # lazy: casadi
+
+        params["rhc_planner"]["brake_after"] = max(
+            FollowerConfig().brake_after, 3.0 / params["sim_camera"]["rate"]
+        )
         params["safety_filter"]["rate"] = max(10.0, 50.0 / k)
     for node, extra in scenario_params(world, cfg.unknown).items():
         params[node].update(extra)

@@ -113,6 +113,11 @@ class FollowerConfig:
         min_solve_interval: a pose arriving sooner than this after the last solve began is
             skipped (not solved from later).
         pose_timeout: stop when the newest pose was received, or measured, longer ago.
+        brake_after: a pose received longer ago than this (and not yet ``pose_timeout``)
+            brakes the robot along the followed curve at the motors' ramp (the curve is
+            certified; only the measurement is late), so a dead camera or localiser leaves
+            the robot at rest within about ``brake_after`` + 0.25 s; the next solve from a
+            fresh pose drives on. 0: off (only ``pose_timeout``).
         stuck_time: stopped with every solve failing for this long: recover (0: never).
         pivot_speed: rim speed of the moving wheel in a recovery pivot (capped at the max).
         waypoint_tolerance: simplification tolerance of the plan's waypoints (0: keep all).
@@ -131,6 +136,7 @@ class FollowerConfig:
     solve_on_pose: bool = True
     min_solve_interval: float = 0.05
     pose_timeout: float = 0.5
+    brake_after: float = 0.15
     stuck_time: float = 1.5
     pivot_speed: float = 0.06
     waypoint_tolerance: float = 0.0
@@ -142,7 +148,7 @@ class FollowerConfig:
         """Raise :class:`PlanInputError` naming the first unusable field."""
         self.rhc.validate()
         for name in ("min_solve_interval", "stuck_time", "waypoint_tolerance",
-                     "waypoint_lookahead", "jump_slack", "retry_interval"):  # fmt: skip
+                     "waypoint_lookahead", "jump_slack", "retry_interval", "brake_after"):  # fmt: skip
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0.0):
                 raise PlanInputError(f"{name} must be a number >= 0, got {v}")
@@ -614,6 +620,16 @@ class Follower:
                 planner.halt()
             self._last_wheels = (0.0, 0.0)
             return WheelCommand(0.0, 0.0)
+        assert pose is not None
+        late, age = self.config.brake_after, now - pose.received
+        if 0.0 < late < age and not planner.stopping:
+            planner.brake(now)
+            self._set(
+                Status.STALE_INPUT,
+                f"no robot_pose for {age:.2f} s (brake_after {late:g} s): braking along the "
+                "trajectory",
+            )
+
         if planner.ending(now) and self._status[0] is Status.OK:
             self._set(
                 Status.SOLVER_FAILED,

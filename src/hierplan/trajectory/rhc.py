@@ -179,10 +179,46 @@ def _overlap_target(a: ConvexPolygon, b: ConvexPolygon, point: FloatArray) -> Fl
 
 @dataclass(frozen=True)
 class _Motion:
-    """The trajectory followed and, during a controlled stop, (start time, local time then)."""
+    """The trajectory followed; during a controlled stop (its start time, the local time and
+    the speed scale then, its duration); and its launch ramp (see
+    :meth:`RecedingHorizonPlanner.command`)."""
 
     trajectory: SplineTrajectory | None
-    stop: tuple[float, float] | None
+    stop: tuple[float, float, float, float] | None
+    launch: _Launch | None = None
+
+
+@dataclass(frozen=True)
+class _Launch:
+    """Both wheel speeds of a trajectory scaled by ``s(e) = min(1, s0 + rate e)`` at ``e``
+    seconds after its start, its local time advancing by ``s`` (the distance covered): the
+    robot drives the planned curve (the scale keeps the curvature) while motors that ramp at a
+    bounded rate catch up with the plan's wheel speeds, instead of lagging off the curve."""
+
+    s0: float
+    rate: float
+
+    def at(self, e: float) -> tuple[float, float]:
+        """Scale and local time (s) at ``e >= 0`` seconds after the start."""
+        e1 = (1.0 - self.s0) / self.rate
+        if e < e1:
+            return self.s0 + self.rate * e, self.s0 * e + 0.5 * self.rate * e * e
+        return 1.0, e - 0.5 * (1.0 - self.s0) * e1
+
+
+def launch_scale(planned: tuple[float, float], wheels: tuple[float, float], step: float) -> float:
+    """The largest ``s`` in ``[0, 1]`` with ``|s u_w - c_w| <= step`` for both wheels (planned
+    ``u``, current ``c``, m/s): where a launch ramp starts; 1 when none is (the plan then starts
+    with the jump, as with no ramp)."""
+    lo, hi = 0.0, 1.0
+    for u, c in zip(planned, wheels, strict=True):
+        if abs(u) < 1e-12:
+            if abs(c) > step:
+                return 1.0
+            continue
+        a, b = sorted(((c - step) / u, (c + step) / u))
+        lo, hi = max(lo, a), min(hi, b)
+    return hi if lo <= hi else 1.0
 
 
 class RecedingHorizonPlanner:
@@ -247,7 +283,7 @@ class RecedingHorizonPlanner:
         return self._motion.trajectory
 
     @property
-    def _stop(self) -> tuple[float, float] | None:
+    def _stop(self) -> tuple[float, float, float, float] | None:
         return self._motion.stop
 
     @property
@@ -265,6 +301,15 @@ class RecedingHorizonPlanner:
     def command(self, t: float) -> tuple[float, float]:
         """Left and right rim speeds (m/s) to apply at time ``t``, always within the limits.
 
+        A trajectory that starts at wheel speeds far from those being followed when it was
+        solved (from rest, or turning hard at once) is launched: both of its wheel speeds are
+        scaled by a factor that starts where the motors are and grows at the rate the motors'
+        acceleration allows (``robot.max_wheel_acceleration / u_max`` per second), its local
+        time advancing by the distance covered. The scale keeps the curvature, so the robot
+        drives the certified curve, only later; without it a plan that turns hard from rest
+        asks for wheel speeds ramp-limited motors reach a quarter second later, and the robot
+        leaves the curve the sets were proved for.
+
         Never past the end of the followed trajectory: when no newer trajectory replaced it by
         half a stop time before its end, the commands follow a controlled stop along the same
         curve that begins then and ends at the curve's end (both wheel speeds fall linearly to
@@ -281,16 +326,17 @@ class RecedingHorizonPlanner:
         if stop is None:
             t_end = self.end_stop_time(traj)
             if t > t_end:
-                stop = (t_end, t_end - traj.start_time)
-        scale = 1.0
-        tau = t - traj.start_time
+                stop = (t_end, *self._local(motion, t_end)[::-1], ts)
         if stop is not None:
-            t0, tau0 = stop
+            t0, tau0, s0, ts = stop
+
             e = max(0.0, t - t0)
             if e >= ts:
                 return 0.0, 0.0
-            scale = 1.0 - e / ts
-            tau = tau0 + e - 0.5 * e * e / ts
+            scale = s0 * (1.0 - e / ts)
+            tau = tau0 + s0 * (e - 0.5 * e * e / ts)
+        else:
+            scale, tau = self._local(motion, t)
         tau = min(max(tau, 0.0), traj.basis.horizon)
         ul, ur = wheel_speeds(traj.local(tau, 1), traj.local(tau, 2), self.robot.wheel_separation)
         ul_s, ur_s = scale * float(ul), scale * float(ur)
@@ -301,6 +347,16 @@ class RecedingHorizonPlanner:
         ):
             return 0.0, 0.0  # cannot creep below the minimum: stop the motors
         return clamp_wheels(ul_s, ur_s, self.robot)
+
+    @staticmethod
+    def _local(motion: _Motion, t: float) -> tuple[float, float]:
+        """Speed scale and local time (s) of ``motion``'s trajectory at ``t``, its launch
+        ramp included."""
+        assert motion.trajectory is not None
+        e = t - motion.trajectory.start_time
+        if motion.launch is None:
+            return 1.0, e
+        return motion.launch.at(max(e, 0.0))
 
     def end_stop_time(self, traj: SplineTrajectory) -> float:
         """When (s) the controlled stop at the end of ``traj`` begins unless a newer trajectory
@@ -318,12 +374,36 @@ class RecedingHorizonPlanner:
         """Whether the commands at ``t`` are (0, 0)."""
         return self.command(t) == (0.0, 0.0)
 
+    def _launch(self, traj: SplineTrajectory, wheels: tuple[float, float]) -> _Launch | None:
+        """The launch ramp of a new trajectory whose first wheel speeds are more than one
+        command period's ramp (0.02 s) from ``wheels``, the command when it was solved."""
+        r = self.robot
+        u0 = wheel_speeds(traj.local(0.0, 1), traj.local(0.0, 2), r.wheel_separation)
+        planned = (float(u0[0]), float(u0[1]))
+        step = r.max_wheel_acceleration * 0.02
+        if max(abs(planned[0] - wheels[0]), abs(planned[1] - wheels[1])) <= step:
+            return None
+        s0 = launch_scale(planned, wheels, step)
+        if s0 >= 1.0:
+            return None
+        return _Launch(s0, r.max_wheel_acceleration / r.max_wheel_speed)
+
     # -- the step -----------------------------------------------------------------------------
 
-    def _begin_stop(self, t: float) -> None:
-        traj = self._motion.trajectory
-        if self._motion.stop is None and traj is not None:
-            self._motion = _Motion(traj, (t, t - traj.start_time))
+    def _begin_stop(self, t: float, duration: float | None = None) -> None:
+        motion = self._motion
+        if motion.stop is None and motion.trajectory is not None:
+            scale, tau = self._local(motion, t)
+            ts = self.config.stop_time if duration is None else duration
+            self._motion = _Motion(motion.trajectory, (t, tau, scale, ts))
+
+    def brake(self, t: float) -> None:
+        """Stop along the followed curve from ``t`` as fast as the motors' ramp allows (full
+        speed to rest in ``max_wheel_speed / max_wheel_acceleration`` seconds): for a pose that
+        is late, where the curve is still certified but no measurement says where the robot
+        is on it. The next successful :meth:`step` drives on (launched from the wheels then)."""
+        r = self.robot
+        self._begin_stop(t, r.max_wheel_speed / r.max_wheel_acceleration)
 
     def _current_set(self, p: FloatArray) -> int:
         # The furthest set (at or after the progress so far) that holds the robot clearly
@@ -456,6 +536,8 @@ class RecedingHorizonPlanner:
         if len(pose) != 3 or not all(math.isfinite(float(v)) for v in pose):
             raise PlanInputError(f"pose must be three finite numbers (x, y, theta), got {pose!r}")
         x, y, th = (float(v) for v in pose)
+        # What the motors follow at t: a new plan starting far from it is launched (command).
+        wheels = self.command(t)
         if not self.has_plan:
             return self._report(PlannerState.NO_PLAN, "no global plan yet", None)
         goal = self.waypoints[-1]
@@ -484,12 +566,14 @@ class RecedingHorizonPlanner:
             and self._stop is None
             and traj.start_time <= t <= self.end_stop_time(traj)
         ):
-            tau = t - traj.start_time
-            d1, d2 = traj.local(tau, 1), traj.local(tau, 2)
+            # What the robot does now: the plan at its (launch-ramped) local time and scale.
+            scale, tau = self._local(self._motion, t)
+            d1, d2 = scale * traj.local(tau, 1), scale * scale * traj.local(tau, 2)
             v = float(np.hypot(d1[0], d1[1]))
             if v > 0:
                 tx, ty = d1 / v
                 a_t, a_n = float(d2 @ np.array([tx, ty])), float(d2 @ np.array([-ty, tx]))
+
                 c, s = math.cos(th), math.sin(th)
                 acc = (a_t * c - a_n * s, a_t * s + a_n * c)
                 cont = InitialState(x, y, th, speed=v, accel=acc)
@@ -554,7 +638,7 @@ class RecedingHorizonPlanner:
         assert res is not None
         res = replace(res, solve_ms=total_ms, cpu_ms=total_cpu)
         if res.ok and res.trajectory is not None:
-            self._motion = _Motion(res.trajectory, None)
+            self._motion = _Motion(res.trajectory, None, self._launch(res.trajectory, wheels))
             bp = t + basis.breakpoints
             self._assigned = [(bp[j], bp[j + 1], kk) for j, kk in enumerate(assign)]
             end = res.trajectory.local(basis.horizon)

@@ -345,3 +345,49 @@ def test_at_rest_with_every_solve_failing_it_retries_slowly_until_a_new_plan() -
         t = round(t + 0.05, 6)
     assert solved is not None, "the new plan was never tried"
     assert solved - late[-1] >= 0.5 - 1e-9
+
+
+def test_a_late_pose_brakes_along_the_trajectory_and_a_fresh_one_drives_on(
+    follower: Follower,
+) -> None:
+    # Driving on poses at 30 Hz; then the poses stop (a dead camera or localiser). After
+    # brake_after the robot brakes along the certified curve at the motors' ramp, at rest long
+    # before pose_timeout; a fresh pose then solves and drives on.
+    from hierplan.kinematics import Pose2D, step
+
+    f = _fresh(follower)
+    f.on_plan(L_SETS, L_WAYPOINTS, plan_id=1)
+    pose = Pose2D(0.3, 0.3, 0.0)
+    t, last = 0.0, -1.0
+    while t < 1.5:
+        if t - last >= 1 / 30 - 1e-9:
+            last = t
+            if f.on_pose((pose.x, pose.y, pose.theta), stamp=t, now=t):
+                f.tick(t, Trigger.POSE)
+        cmd = f.command(t)
+        pose = step(pose, cmd.left, cmd.right, ROBOT.wheel_separation, 0.02)
+        t = round(t + 0.02, 6)
+    assert f.status[0] is Status.OK
+    moving = f.command(t)
+    assert moving.left + moving.right > 0.1
+    speeds = []
+    while t < last + f.config.pose_timeout:
+        cmd = f.command(t)
+        speeds.append((t - last, cmd.left, cmd.right))
+        t = round(t + 0.02, 6)
+    at_rest = [dt for dt, ul, ur in speeds if (ul, ur) == (0.0, 0.0)]
+    assert at_rest, "never braked to rest before pose_timeout"
+    brake_time = ROBOT.max_wheel_speed / ROBOT.max_wheel_acceleration
+    assert at_rest[0] <= f.config.brake_after + brake_time + 0.04
+    assert f.status[0] is Status.STALE_INPUT
+    assert "braking" in f.status[1]
+    # Both wheels fell together (the curvature is kept), each by at most one ramp step a tick.
+    steps = np.abs(np.diff(np.array([(ul, ur) for _, ul, ur in speeds]), axis=0))
+    assert steps.max() <= ROBOT.max_wheel_acceleration * 0.02 * 1.05 + 1e-9
+    # A fresh pose drives on.
+    assert f.on_pose((pose.x, pose.y, pose.theta), stamp=t, now=t)
+    out = f.tick(t, Trigger.POSE)
+    assert out.solved
+    assert out.status is Status.OK
+    later = f.command(t + 0.3)
+    assert later.left + later.right > 0.0

@@ -169,3 +169,62 @@ def test_ipopt_runs_only_after_the_sqp_failed_on_every_variant() -> None:
     assert first_ipopt >= 1
     assert set(calls[:first_ipopt]) == {"sqpmethod"}
     assert set(calls[first_ipopt:]) == {"ipopt"}
+
+
+def _driven_off_curve(robot: Robot, theta: float, motor_accel: float) -> tuple[float, float]:
+    """One plan from rest at ``theta`` in the L corridor, its 50 Hz commands driven by motors
+    that ramp at ``motor_accel`` (1 ms steps, exact arcs): the largest distance (m) of the
+    driven robot from the planned curve over 3 s, and the largest command step (m/s)."""
+    rhc = RecedingHorizonPlanner(robot)
+    rhc.set_plan(L_SETS, L_WAYPOINTS)
+    rep = rhc.step(0.0, (0.3, 0.3, theta))
+    assert rep.state is PlannerState.OK
+    traj = rep.trajectory
+    assert traj is not None
+    curve = traj.local(np.linspace(0.0, traj.basis.horizon, 8001))
+    pose = Pose2D(0.3, 0.3, theta)
+    ml = mr = 0.0
+    worst = 0.0
+    last = (0.0, 0.0)
+    jump = 0.0
+    for k in range(150):
+        cl, cr = rhc.command(0.02 * k)
+        jump = max(jump, abs(cl - last[0]), abs(cr - last[1]))
+        last = (cl, cr)
+        for _ in range(20):
+            ml += float(np.clip(cl - ml, -motor_accel * 1e-3, motor_accel * 1e-3))
+            mr += float(np.clip(cr - mr, -motor_accel * 1e-3, motor_accel * 1e-3))
+            pose = step(pose, ml, mr, robot.wheel_separation, 1e-3)
+        worst = max(worst, float(np.min(np.hypot(*(curve - [pose.x, pose.y]).T))))
+    return worst, jump
+
+
+@pytest.mark.parametrize("theta", [math.pi, 2.0, -2.5, 1.5])
+def test_a_hard_turn_from_rest_is_launched_along_the_certified_curve(theta: float) -> None:
+    # From rest facing away from the path the plan turns hard at once. Its commands are
+    # launched (both wheels scaled up at the motors' rate), so motors that ramp at
+    # max_wheel_acceleration drive the planned curve, only later: the robot stays on it.
+    off, jump = _driven_off_curve(ROBOT, theta, ROBOT.max_wheel_acceleration)
+    # (What is left comes from the plan's own wheel accelerations, which may exceed the ramp.)
+    assert off < 2e-3, f"the driven robot is {off:.4f} m off the planned curve"
+    assert jump <= ROBOT.max_wheel_acceleration * 0.02 * 1.5
+
+
+def test_a_plan_not_launched_for_its_motors_leaves_the_curve() -> None:
+    # The failure the launch prevents (a 25-obstacle world's robot stopped 1 mm from the field
+    # edge): planned as if the motors could jump, the same ramp-limited motors leave the curve.
+    fast = Robot(max_wheel_acceleration=1e3)
+    off, jump = _driven_off_curve(fast, 1.5, ROBOT.max_wheel_acceleration)
+    assert off > 1e-2
+    assert jump > 0.1
+
+
+def test_the_launch_starts_where_the_motors_are() -> None:
+    from hierplan.trajectory.rhc import launch_scale
+
+    # From rest: the largest scale whose first command is one ramp step from (0, 0).
+    assert launch_scale((0.1, 0.15), (0.0, 0.0), 0.012) == pytest.approx(0.08)
+    # Already close: full scale (no launch needed).
+    assert launch_scale((0.1, 0.1), (0.095, 0.105), 0.012) == 1.0
+    # No common scale reaches both wheels (one would have to rise, the other fall): no launch.
+    assert launch_scale((0.15, 0.0), (0.0, 0.1), 0.012) == 1.0
