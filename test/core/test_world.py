@@ -99,7 +99,11 @@ BAD = [
     ("robot.wheel_separation", -0.1, r"^robot.wheel_separation: must be positive"),
     ("robot.max_wheel_speed", 0.0, r"^robot.max_wheel_speed: must be positive"),
     ("robot.max_wheel_acceleration", 0.0, r"^robot.max_wheel_acceleration: must be positive"),
-    ("robot.max_wheel_acceleration", float("nan"), r"^robot.max_wheel_acceleration: must be finite"),
+    (
+        "robot.max_wheel_acceleration",
+        float("nan"),
+        r"^robot.max_wheel_acceleration: must be finite",
+    ),
     ("robot.min_wheel_speed", 0.2, r"^robot.min_wheel_speed: 0.2 is above robot.max_wheel_speed"),
     ("robot.min_wheel_speed", -0.1, r"^robot.min_wheel_speed: must be >= 0"),
     ("robot.colour", "red", r"^robot.colour: unknown key"),

@@ -136,7 +136,7 @@ class FollowerConfig:
     solve_on_pose: bool = True
     min_solve_interval: float = 0.05
     pose_timeout: float = 0.5
-    brake_after: float = 0.15
+    brake_after: float = 0.25
     stuck_time: float = 1.5
     pivot_speed: float = 0.06
     waypoint_tolerance: float = 0.0
