@@ -51,8 +51,15 @@ PARAMS: list[tuple[str, Any, str, dict[str, Any]]] = [
     ("min_wheel_speed", _R.min_wheel_speed, "smallest rim speed, m/s", {"read_only": True}),
     ("field_size", [3.6576, 2.4384], "field width, height, m", {"read_only": True}),
     ("safety_distance", _C.safety_distance, "clearance kept over the horizon, m", _f(0.0, 1.0)),
-    ("latency", _C.latency, "output -> motors, s", _f(0.0, 1.0)),
+    ("latency", _C.latency, "output -> motors, upper bound on the node clock, s", _f(0.0, 1.0)),
+    ("pose_lag", _C.pose_lag, "pose shows the robot up to this before its stamp, s", _f(0.0, 1.0)),
     ("hold_time", _C.hold_time, "a command assumed in force before braking, s", _f(0.0, 2.0)),
+    (
+        "gap_window",
+        _C.gap_window,
+        "gaps between decisions stretch the hold this far back, s",
+        _f(0.0, 10.0),
+    ),
     ("deceleration", _C.deceleration, "each wheel's ramp, m/s^2", _f(1e-3, 100.0)),
     ("pose_timeout", _C.pose_timeout, "an older pose stops the robot, s", _f(1e-3, 10.0)),
     ("command_timeout", _C.command_timeout, "re-check a command this long, s", _f(1e-3, 10.0)),
@@ -60,8 +67,8 @@ PARAMS: list[tuple[str, Any, str, dict[str, Any]]] = [
     ("rate", 50.0, "re-check timer, Hz; read at start", {"read_only": True, **_f(0.5, 500.0)}),
 ]
 #: The parameters that are fields of :class:`FilterConfig`.
-CONFIG = ("safety_distance", "latency", "hold_time", "deceleration", "pose_timeout",
-          "command_timeout", "release")  # fmt: skip
+CONFIG = ("safety_distance", "latency", "pose_lag", "hold_time", "gap_window", "deceleration",
+          "pose_timeout", "command_timeout", "release")  # fmt: skip
 
 
 class SafetyFilterNode(Node):

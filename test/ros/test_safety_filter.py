@@ -1,7 +1,7 @@
 """The safety filter on the real node graph (issue 15 item 5): with the follower gone, a
 foreign publisher drives full speed ahead on ``wheel_speeds``; the ``safety_filter`` node must
 stop the robot short of whatever is ahead (obstacle or field edge) in ground truth, say so on
-``planner_status``, and keep it there while the commands go on. It does not yet (xfail).
+``planner_status``, and keep it there while the commands go on.
 
 Waits on events (ground truth, statuses) with generous deadlines; asserts what happened, never
 how fast.
@@ -25,15 +25,6 @@ STARTUP = 240.0  # s: imports, DDS discovery and the solver warm-up on a loaded 
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(
-    reason=(
-        "known gap: in the DDS graph with the camera (time scale 2) the filter limits and stops "
-        "too late and the robot touches the obstacle (clearance -0.000..-0.002 m in 3 of 3 "
-        "runs): delays the core's latency (0.02 s) does not cover, and a stop followed by "
-        "'clear' on the next command; the lockstep simulator's ground-truth runs stop short"
-    ),
-    strict=False,
-)
 def test_a_foreign_full_speed_commander_is_stopped_short_of_contact(tmp_path: Path) -> None:
     from hierplan_msgs.msg import WheelSpeeds
 

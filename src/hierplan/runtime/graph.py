@@ -35,6 +35,8 @@ __all__ = [
     "DDS_PROFILE",
     "DEFAULT_GRID",
     "FILTERED_COMMANDS",
+    "FILTER_LATENCY",
+    "FILTER_POSE_LAG",
     "NODE_PACKAGES",
     "OPTIONAL_NODES",
     "STOP_GROUPS",
@@ -60,6 +62,12 @@ NODE_PACKAGES: dict[str, tuple[str, str]] = {
 OPTIONAL_NODES = frozenset({"safety_filter"})
 #: The bridge's remap onto the filter's output when the filter runs.
 FILTERED_COMMANDS = {"wheel_speeds": "wheel_speeds_safe"}
+
+#: s of wall time: the safety filter's bound on its command path (its output, as stamped by its
+#: clock, to the emulated motors) and on how long before its stamp a camera pose shows the
+#: robot; passed as the node's ``latency`` / ``pose_lag``, times the time scale when above 1.
+FILTER_LATENCY = 0.1
+FILTER_POSE_LAG = 0.04
 
 #: Stop order: command producers first, the bridge next (MotorOff over Ice), the emulator last.
 STOP_GROUPS: dict[str, int] = {
@@ -252,6 +260,11 @@ def scenario_graph(cfg: GraphConfig, root: Path | None = None) -> list[NodeSpec]
             FollowerConfig().brake_after, 3.0 / params["sim_camera"]["rate"]
         )
         params["safety_filter"]["rate"] = max(10.0, 50.0 / k)
+    # The filter's delay bounds are wall-clock delays (DDS, the bridge, Ice, the emulator's
+    # step, the /clock the filter reads), so K times longer in simulated seconds.
+    k_wall = max(1.0, float(cfg.time_scale))
+    params["safety_filter"]["latency"] = FILTER_LATENCY * k_wall
+    params["safety_filter"]["pose_lag"] = FILTER_POSE_LAG * k_wall
     for node, extra in scenario_params(world, cfg.unknown).items():
         params[node].update(extra)
     specs = []

@@ -10,12 +10,18 @@ perceived map, the pose, the robot's disc (:class:`hierplan.world.Robot`) and th
 never the planners' code, so a planner bug cannot hide in it.
 
 **Prediction.** For a command (rim speeds ``l``, ``r``) the robot's motion is predicted from the
-newest pose: from the pose's stamp to now the wheels keep the speeds the filter estimates the
-motors have (its own past outputs, ramped at the motors' rate); for ``latency`` more they keep
-ramping toward the last output (the command is still on its way to the motors); then for
-``hold_time`` they ramp toward the command; then each wheel ramps to rest at ``deceleration`` (the Qwerk's per-motor
-ramp, :func:`motor_deceleration`). Poses follow the exact arcs of
-:func:`hierplan.kinematics.step` every ``dt``.
+newest pose, taken to show the robot up to ``pose_lag`` before its stamp. The motors are
+modelled from the filter's own outputs: each output reaches them ``latency`` after it was sent
+(the stated upper bound of the whole command path as seen on the filter's clock), and each
+wheel ramps toward the output in force at ``deceleration`` (the Qwerk's per-motor ramp,
+:func:`motor_deceleration`). From ``stamp - pose_lag`` to ``now + latency`` the wheels follow
+that history (the speeds they had then, not the ones estimated for now); then for the hold
+they ramp toward the command; then each wheel ramps to rest. The hold is ``hold_time`` or,
+when longer, the longest gap between two decisions (commands or re-checks, on the filter's
+clock) in the last ``gap_window``: a filter that is not called cannot brake, so a command must
+stay safe until the next call, however late that came lately. Any true latency and pose lag
+within the bounds give a path no longer along the same speeds' curve, so the bounds are
+conservative. Poses follow the exact arcs of :func:`hierplan.kinematics.step` every ``dt``.
 
 **Clearance.** Along the prediction, the disc's clearance to each static obstacle piece
 (distance from the centre to the piece, less the robot radius, less the map's
@@ -41,6 +47,7 @@ Not thread-safe: the caller serialises the calls.
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -89,10 +96,13 @@ class FilterConfig:
 
     Attributes:
         safety_distance: the clearance (m, >= 0) the disc must keep over the braking horizon.
-        latency: how long (s, >= 0) an output takes to reach the motors (transport, the
-            bridge, the motor controller's cycle); until then the last output stays in force.
-        hold_time: how long (s, >= 0) a command is assumed to stay in force before braking
-            (the next command's period plus its latency).
+        latency: an upper bound (s, >= 0) of how long an output takes to reach the motors,
+            measured on the filter's clock (its clock's own lag, transport, the bridge, the
+            motor controller's cycle); until then the outputs before it stay in force.
+        pose_lag: an upper bound (s, >= 0) of how long before its stamp the pose showed the
+            robot (a camera rendering or exposing earlier than it stamps).
+        hold_time: how long (s, >= 0) a command is assumed to stay in force before braking:
+            at least the longest gap between two decisions (the next command or re-check).
         deceleration: each wheel's ramp (m/s^2 of rim speed, > 0), up and down.
         pose_timeout: a pose stamped longer ago than this (s, > 0) stops the robot.
         command_timeout: :meth:`SafetyFilter.tick` re-checks a command this long (s, > 0) after
@@ -101,6 +111,7 @@ class FilterConfig:
             must keep until the robot is twice that beyond the safety distance again (about
             three standard deviations of the pose noise).
         dt: prediction step (s, > 0).
+        gap_window: how far back (s, >= 0) the gaps between decisions stretch the hold.
         bisection_steps: halvings of the scale interval (>= 1; 10 resolve 1/1024).
 
     Raises:
@@ -109,7 +120,9 @@ class FilterConfig:
 
     safety_distance: float = DEFAULT_SAFETY_DISTANCE
     latency: float = 0.02
+    pose_lag: float = 0.0
     hold_time: float = 0.1
+    gap_window: float = 2.0
     deceleration: float = field(default_factory=lambda: motor_deceleration(DriveConfig()))
     pose_timeout: float = 0.5
     command_timeout: float = 0.3
@@ -121,7 +134,9 @@ class FilterConfig:
         for name, positive in (
             ("safety_distance", False),
             ("latency", False),
+            ("pose_lag", False),
             ("hold_time", False),
+            ("gap_window", False),
             ("deceleration", True),
             ("pose_timeout", True),
             ("command_timeout", True),
@@ -240,10 +255,15 @@ class SafetyFilter:
         self._bound = 0.0
         self._moving: tuple[PredictedObstacle, ...] = ()
         self._publishers = 0
-        # The motors' estimated rim speeds at _motor_t, ramping toward _target (the last output).
-        self._motor = (0.0, 0.0)
-        self._motor_t = -math.inf
-        self._target = (0.0, 0.0)
+        # The motor model: at effect time _base_t the wheels had the rim speeds _base and ramped
+        # toward _base_target; _history holds the later outputs (send time, left, right), oldest
+        # first. Outputs older than any prediction needs are folded into the base.
+        self._base = (0.0, 0.0)
+        self._base_t = -math.inf
+        self._base_target = (0.0, 0.0)
+        self._history: list[tuple[float, float, float]] = []
+        self._calls: list[float] = []  # decision times within gap_window, oldest first
+        self._hold = self.config.hold_time
         self._last_in: tuple[float, float, float] | None = None  # left, right, arrival time
         self._last_out: FilterOutput | None = None
         self._latched = False  # limited or stopped for clearance, not yet released
@@ -321,6 +341,7 @@ class SafetyFilter:
         if publishers is not None:
             self.on_publishers(publishers)
         self.stats.commands += 1
+        self._called(now)
         self._last_in = (left, right, now)
         out = self._decide(left, right, now)
         self._emit(out, now)
@@ -331,6 +352,7 @@ class SafetyFilter:
         when it must be lowered now (the pose went stale, an obstacle came into the horizon),
         else ``None``. A command older than ``command_timeout`` is not re-checked (the bridge's
         watchdog owns it), and a re-check never raises a command above its last output."""
+        self._called(now)
         last, arrived = self._last_out, self._last_in
         if last is None or arrived is None or (last.left, last.right) == (0.0, 0.0):
             return None
@@ -353,20 +375,61 @@ class SafetyFilter:
             return Status.NO_PLAN, "no obstacle map yet"
         return Status.OK, "waiting for wheel_speeds"
 
+    def _called(self, now: float) -> None:
+        """Record a decision at ``now`` and set the hold from the recent gaps."""
+        calls = self._calls
+        calls.append(now)
+        while len(calls) > 2 and calls[1] < now - self.config.gap_window:
+            calls.pop(0)
+        gaps = [b - a for a, b in itertools.pairwise(calls)]
+        self._hold = max([self.config.hold_time, *gaps])
+
     def _emit(self, out: FilterOutput, now: float) -> None:
-        self._motor = self._motor_at(now)
-        self._motor_t = now
-        self._target = (out.left, out.right)
+        self._history.append((now, out.left, out.right))
+        self._fold(now)
         self._last_out = out
         self.stats.count(out)
 
-    def _motor_at(self, now: float) -> tuple[float, float]:
-        """The motors' estimated rim speeds at ``now``: ramping toward the last output."""
-        span = max(0.0, now - self._motor_t) if math.isfinite(self._motor_t) else 0.0
-        dv = self.config.deceleration * span
-        return tuple(  # type: ignore[return-value]
-            v + min(max(t - v, -dv), dv) for v, t in zip(self._motor, self._target, strict=True)
+    def _fold(self, now: float) -> None:
+        """Fold outputs whose effect lies before any pose a prediction at ``now`` can start from
+        (older than ``pose_timeout + pose_lag``, one kept in force) into the base state."""
+        cfg = self.config
+        horizon = now - cfg.pose_timeout - cfg.pose_lag - cfg.latency - 1.0
+        while len(self._history) > 1 and self._history[1][0] < horizon:
+            t, left, right = self._history.pop(0)
+            self._base = self._ramp(self._base, self._base_target, t + cfg.latency - self._base_t)
+            self._base_t, self._base_target = t + cfg.latency, (left, right)
+
+    def _ramp(
+        self, v: tuple[float, float], target: tuple[float, float], span: float
+    ) -> tuple[float, float]:
+        """Rim speeds ``v`` after ramping ``span`` s toward ``target`` (no motion before the
+        first output: an infinite span from the initial state reaches its target)."""
+        if not math.isfinite(span):
+            return target
+        dv = self.config.deceleration * max(span, 0.0)
+        return (
+            v[0] + min(max(target[0] - v[0], -dv), dv),
+            v[1] + min(max(target[1] - v[1], -dv), dv),
         )
+
+    def _motor_at(self, t: float) -> tuple[tuple[float, float], tuple[float, float], int]:
+        """The modelled motors at effect time ``t`` (s): rim speeds, the target in force and
+        the index in the history of the first output that takes effect after ``t``."""
+        lat = self.config.latency
+        v, target, since = self._base, self._base_target, self._base_t
+        k = 0
+        while k < len(self._history) and self._history[k][0] + lat <= t:
+            sent, left, right = self._history[k]
+            v = self._ramp(v, target, sent + lat - since)
+            target, since = (left, right), sent + lat
+            k += 1
+        return self._ramp(v, target, t - since), target, k
+
+    def motor_speeds(self, t: float) -> tuple[float, float]:
+        """The modelled rim speeds (m/s) of the motors at ``t`` (s): the outputs so far, each
+        in force from ``latency`` after it was sent, ramped at ``deceleration``."""
+        return self._motor_at(t)[0]
 
     def _health(self, now: float) -> tuple[Status, str, str]:
         """Status, message and kind of the inputs (OK when a command can be checked)."""
@@ -448,9 +511,10 @@ class SafetyFilter:
         pose = Pose2D(x, y, th)
         sep = self.robot.wheel_separation
         acc = cfg.deceleration
-        times = [self._pose_stamp]
+        start = self._pose_stamp - cfg.pose_lag
+        times = [start]
         pts = [(x, y)]
-        vl, vr = self._motor_at(now)
+        (vl, vr), target, k = self._motor_at(start)
 
         def run(duration: float, tl: float, tr: float) -> None:
             nonlocal pose, vl, vr
@@ -467,10 +531,16 @@ class SafetyFilter:
                 times.append(times[-1] + h)
                 pts.append((pose.x, pose.y))
 
-        age = min(max(now - self._pose_stamp, 0.0), cfg.pose_timeout)
-        run(age, vl, vr)  # what the motors did since the pose was measured
-        run(cfg.latency, *self._target)  # the last output, until this one arrives
-        run(cfg.hold_time, left, right)
+        # What the motors did since the pose was measured and do until this command reaches
+        # them: the outputs sent so far, each from its own effect time on.
+        end = max(now, self._pose_stamp) + cfg.latency
+        t = start
+        for sent, hl, hr in self._history[k:]:
+            effect = min(sent + cfg.latency, end)
+            run(effect - t, *target)
+            t, target = max(t, effect), (hl, hr)
+        run(end - t, *target)
+        run(self._hold, left, right)
         run(max(abs(vl), abs(vr)) / acc, 0.0, 0.0)
         return np.asarray(times), np.asarray(pts, dtype=np.float64)
 

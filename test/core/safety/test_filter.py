@@ -260,3 +260,63 @@ def test_no_output_is_ever_out_of_bounds(
         ROBOT.min_wheel_speed <= v <= ROBOT.max_wheel_speed for v in (out.left, out.right)
     )
     assert out.changed or (out.left, out.right) == (left, right)
+
+
+def _delayed_loop(latency: float, pose_age: float, decide_every: float, seconds: float) -> float:
+    """Full speed ahead into WALL through a filter whose outputs reach ramp-limited motors
+    ``latency`` s late and which sees poses ``pose_age`` s old, deciding every
+    ``decide_every`` s; returns the least clearance of the disc to the wall (m)."""
+    cfg = FilterConfig(latency=0.1, pose_lag=0.0)
+    f = SafetyFilter(ROBOT, FIELD, cfg)
+    f.on_obstacles([WALL])
+    a = motor_deceleration(DriveConfig())
+    h = 0.01
+    pose = Pose2D(0.5, 1.0, 0.0)
+    vl = vr = 0.0
+    poses: list[tuple[float, Pose2D]] = []
+    sent: list[tuple[float, float, float]] = []  # send time, left, right
+    least = math.inf
+    every = round(decide_every / h)
+    for i in range(round(seconds / h)):
+        t = i * h
+        poses.append((t, pose))
+        if i % every == 0:
+            old = [p for p in poses if p[0] <= t - pose_age + 1e-9]
+            if old:
+                f.on_pose(old[-1][1].x, old[-1][1].y, old[-1][1].theta, old[-1][0])
+            o = f.on_command(VMAX, VMAX, t)
+            sent.append((t, o.left, o.right))
+        due = [s for s in sent if s[0] + latency <= t + 1e-9]
+        tl, tr = (due[-1][1], due[-1][2]) if due else (0.0, 0.0)
+        nl = vl + max(-a * h, min(a * h, tl - vl))
+        nr = vr + max(-a * h, min(a * h, tr - vr))
+        pose = step(pose, 0.5 * (vl + nl), 0.5 * (vr + nr), ROBOT.wheel_separation, h)
+        vl, vr = nl, nr
+        least = min(least, 1.0 - pose.x - ROBOT.radius)
+    return least
+
+
+@pytest.mark.parametrize("latency", [0.0, 0.05, 0.1])
+@pytest.mark.parametrize("pose_age", [0.0, 0.1, 0.2])
+def test_braking_from_an_old_pose_counts_the_speeds_the_motors_had_since_that_pose(
+    latency: float, pose_age: float
+) -> None:
+    # Commands reach the motors up to the stated latency late and every pose is old: the
+    # prediction must run the motors through the outputs as they were in force since the pose
+    # (not the speeds estimated for now over the whole age), or the robot reaches the wall.
+    least = _delayed_loop(latency, pose_age, decide_every=0.1, seconds=6.0)
+    assert least >= FilterConfig().safety_distance - 1e-3
+
+
+def test_full_speed_right_after_a_stop_never_closes_in() -> None:
+    # The commander keeps pushing full speed after the filter stopped the robot: whatever it
+    # lets through from rest must keep the disc clear, with late motors and old poses.
+    least = _delayed_loop(latency=0.1, pose_age=0.2, decide_every=0.1, seconds=12.0)
+    assert least >= FilterConfig().safety_distance - 1e-3
+
+
+def test_the_hold_stretches_to_the_longest_recent_gap_between_decisions() -> None:
+    # A filter called late cannot brake in between: the command it passes must stay safe
+    # until the next call, so after a long gap it keeps farther away.
+    late = _delayed_loop(latency=0.05, pose_age=0.1, decide_every=0.3, seconds=6.0)
+    assert late >= FilterConfig().safety_distance - 1e-3
