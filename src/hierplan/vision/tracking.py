@@ -18,6 +18,20 @@ obstacle:
   frames *and* for more than ``miss_timeout`` seconds (frame loss alone never kills a track,
   nor does one frame in which the robot hides an obstacle); a track whose predicted centroid
   lies inside some detection (two obstacles merged in the image) is not missed;
+- **merges and splits**: a detection claimed by two or more confirmed tracks (a track claims
+  the detection holding its predicted centroid, or else the one holding most of its predicted
+  outline, at least ``merge_overlap`` of it) is one region of several
+  obstacles. It updates none of their filters, outlines or moving / static decisions; each
+  member lives on its prediction (a static track: its last outline, unmoved; a moving one: its
+  filter) and is not missed. The merge lasts while exactly one detection comes from the last
+  merged region (pieces holding at least ``merge_overlap`` of its area have their centroids
+  inside it). When two or more do,
+  the region split: the members and those detections are assigned by least total shape cost
+  (:meth:`ObstacleTracker.split_cost`: outline area, bounding-box extent, overlap with each
+  member's predicted outline, distance from its predicted centroid), area within a factor
+  ``split_area_ratio``. A member whose split detection is outside its filter's gate restarts
+  its position there (velocity kept). Members left over, and other tracks, go through the
+  association above;
 - **filter**: per track the state (x, y, vx, vy) in ``map`` with a constant-velocity model,
   white acceleration noise of spectral density ``accel_noise``^2 (m^2/s^3), and the centroid as
   the measurement. Its noise is ``measurement_sigma`` (m, per axis) for a freshly measured
@@ -48,7 +62,7 @@ frames ``frame_period`` s apart. Every reported number is finite.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -103,7 +117,7 @@ class _State:
     of each axis is [[pp, pv], [pv, vv]], the same for x and y."""
 
     __slots__ = ("area", "born", "confirmed", "deformed_since", "flip_since", "fresh_at", "hits", "id",
-                 "last_seen", "measured", "missed", "moving", "pieces", "pieces_at", "pp",
+                 "last_seen", "measured", "merged", "missed", "moving", "pieces", "pieces_at", "pp",
                  "pv", "vv", "x")  # fmt: skip
 
     def __init__(
@@ -133,6 +147,7 @@ class _State:
         self.flip_since: float | None = None  # when the pending moving/static switch began
         self.deformed_since: float | None = None
         self.measured = True
+        self.merged = False  # one region with another track's obstacle in this frame
 
 
 def _group(
@@ -157,6 +172,64 @@ def _inside(point: Sequence[float], pieces: Sequence[ConvexPolygon]) -> bool:
     return any(p.contains(point) for p in pieces)
 
 
+def _box(pieces: Sequence[ConvexPolygon]) -> FloatArray:
+    """Axis-aligned bounding boxes, rows (xmin, ymin, xmax, ymax) in m: row 0 of the whole
+    outline, row 1 + k of piece k."""
+    each = np.array([[*p.vertices.min(axis=0), *p.vertices.max(axis=0)] for p in pieces])
+    whole = [*each[:, :2].min(axis=0), *each[:, 2:].max(axis=0)]
+    return np.vstack([whole, each])
+
+
+def _extent(box: FloatArray) -> tuple[float, float]:
+    """Width and height (m) of an outline with boxes ``box`` (:func:`_box`)."""
+    return float(box[0, 2] - box[0, 0]), float(box[0, 3] - box[0, 1])
+
+
+def _apart(a: FloatArray, b: FloatArray) -> bool:
+    """Whether the outlines' whole boxes (row 0 of :func:`_box`) do not meet."""
+    return bool(
+        a[0, 0] >= b[0, 2] or b[0, 0] >= a[0, 2] or a[0, 1] >= b[0, 3] or b[0, 1] >= a[0, 3]
+    )
+
+
+def _overlap(
+    a: Sequence[ConvexPolygon], b: Sequence[ConvexPolygon], abox: FloatArray, bbox: FloatArray
+) -> float:
+    """Area (m^2) of the overlap of two outlines, each a set of non-overlapping convex
+    pieces with their boxes (:func:`_box`); only pieces whose boxes meet are clipped."""
+    if _apart(abox, bbox):
+        return 0.0
+    pa, pb = abox[1:], bbox[1:]
+    meet = (
+        (pa[:, None, 0] < pb[None, :, 2])
+        & (pb[None, :, 0] < pa[:, None, 2])
+        & (pa[:, None, 1] < pb[None, :, 3])
+        & (pb[None, :, 1] < pa[:, None, 3])
+    )
+    return sum(a[int(i)].overlap_area(b[int(j)]) for i, j in zip(*np.nonzero(meet), strict=True))
+
+
+def _held(pieces: Sequence[ConvexPolygon], area: float, region: Sequence[ConvexPolygon]) -> float:
+    """Area (m^2) of those of ``pieces`` (total ``area``) whose centroid lies inside
+    ``region``."""
+    c = np.array([p.centroid for p in pieces])
+    held = np.zeros(len(pieces), dtype=bool)
+    for q in region:
+        held |= np.all(c @ q.A.T <= q.b + 1e-9, axis=1)
+    if held.all():
+        return area
+    return sum(p.area for p, h in zip(pieces, held, strict=True) if h)
+
+
+@dataclass(frozen=True)
+class _Merge:
+    """Tracks whose obstacles were one detected region (``pieces``, its box ``box``)."""
+
+    members: frozenset[int]
+    pieces: tuple[ConvexPolygon, ...]
+    box: FloatArray
+
+
 class ObstacleTracker:
     """Tracks obstacles across frames (see the module docstring for every rule).
 
@@ -167,7 +240,10 @@ class ObstacleTracker:
     ``gate_chi2`` the association gate; ``area_change`` the relative area change that makes an
     outline deformed, ``reshape_after`` (s) how long until a changed shape is accepted;
     ``moving_chi2``, ``static_chi2``, ``min_speed``, ``moving_hold``, ``static_hold`` the
-    moving / static decision; ``frame_period`` (s) the time step of an update without a stamp.
+    moving / static decision; ``frame_period`` (s) the time step of an update without a stamp;
+    ``merge_overlap`` (0..1) the overlap fraction by which a track claims a detection (a
+    merge) and a detection continues a merged region; ``split_area_ratio`` (> 1) the largest
+    area ratio between a member of a split region and the detection it is given.
 
     Raises:
         VisionError: a parameter out of range (the message names it).
@@ -192,6 +268,8 @@ class ObstacleTracker:
         moving_hold: float = 0.2,
         static_hold: float = 1.0,
         frame_period: float = 1.0 / 30.0,
+        merge_overlap: float = 0.25,
+        split_area_ratio: float = 3.0,
     ) -> None:
         if not (math.isfinite(match_distance) and match_distance > 0) or forget_after < 0:
             raise VisionError("match_distance must be > 0 and forget_after >= 0")
@@ -219,6 +297,10 @@ class ObstacleTracker:
         ):
             if not (math.isfinite(val) and val >= 0):
                 raise VisionError(f"{name} must be finite and >= 0, got {val}")
+        if not (math.isfinite(merge_overlap) and 0.0 < merge_overlap <= 1.0):
+            raise VisionError(f"merge_overlap must be in (0, 1], got {merge_overlap}")
+        if not (math.isfinite(split_area_ratio) and split_area_ratio > 1.0):
+            raise VisionError(f"split_area_ratio must be finite and > 1, got {split_area_ratio}")
         if static_chi2 > moving_chi2:
             raise VisionError(
                 f"static_chi2 ({static_chi2}) must not exceed moving_chi2 ({moving_chi2})"
@@ -240,7 +322,10 @@ class ObstacleTracker:
         self.moving_hold = float(moving_hold)
         self.static_hold = float(static_hold)
         self.frame_period = float(frame_period)
+        self.merge_overlap = float(merge_overlap)
+        self.log_split_ratio = math.log(float(split_area_ratio))
         self._tracks: dict[int, _State] = {}
+        self._merges: list[_Merge] = []
         self._next = 0
         self._stamp: float | None = None
         self._memo: dict[
@@ -362,12 +447,27 @@ class ObstacleTracker:
         for s in tracks:
             self._predict(s, dt)
             s.measured = False
-        # The assignment: gated Mahalanobis costs, least total.
+            s.merged = False
+        box_of: dict[int, FloatArray] = {}
+
+        def boxes(j: int) -> FloatArray:
+            if j not in box_of:
+                box_of[j] = _box(found[j])
+            return box_of[j]
+
+        split, merged_d = self._merges_and_splits(tracks, found, measured, boxes)
+        taken_t = {i for i, _ in split} | {i for i, s in enumerate(tracks) if s.merged}
+        taken_d = {j for _, j in split} | merged_d
+        # The assignment of the rest: gated Mahalanobis costs, least total.
         cost = np.full((len(tracks), len(found)), _NO_PAIR)
         near = self.match_distance
         for i, s in enumerate(tracks):
+            if i in taken_t:
+                continue
             px, py = s.x[0], s.x[1]
             for j, (z, _) in enumerate(measured):
+                if j in taken_d:
+                    continue
                 if abs(float(z[0]) - px) > near or abs(float(z[1]) - py) > near:
                     continue
                 r = self._noise(s, self._reused(s, found[j]), stamp)
@@ -382,8 +482,16 @@ class ObstacleTracker:
             pairs = [(int(i), int(j)) for i, j in zip(rows, cols, strict=True)
                      if cost[i, j] < _NO_PAIR]  # fmt: skip
         full = (1 << self.window) - 1
-        used_t = {i for i, _ in pairs}
-        used_d = {j for _, j in pairs}
+        for i, j in split:
+            self._restart_outside_gate(tracks[i], measured[j][0], found[j], stamp)
+        pairs += split
+        used_t = {i for i, _ in pairs} | taken_t
+        used_d = {j for _, j in pairs} | taken_d
+        for s in tracks:
+            if s.merged:
+                s.hits = ((s.hits << 1) | 1) & full
+                s.missed = 0
+                s.last_seen = stamp
         for i, j in pairs:
             deformed = abs(measured[j][1] / tracks[i].area - 1.0) > self.area_change
             merged = deformed and any(
@@ -412,8 +520,158 @@ class ObstacleTracker:
                 self._tracks[self._next] = s
                 self._next += 1
         for s in self._tracks.values():
-            self._classify(s, stamp)
+            if not s.merged:  # a merged region is no evidence of either member's motion
+                self._classify(s, stamp)
         return self.confirmed()
+
+    # ----- merges and splits --------------------------------------------------------------
+    def _predicted_outline(self, s: _State) -> tuple[tuple[ConvexPolygon, ...], FloatArray]:
+        """The outline ``s`` is expected at, after the prediction: a static track's last
+        outline as measured, a moving one's moved to the predicted centroid; its boxes."""
+        if s.moving:
+            dx, dy = s.x[0] - s.pieces_at[0], s.x[1] - s.pieces_at[1]
+            pieces = tuple(p.translated(dx, dy) for p in s.pieces)
+            return pieces, _box(pieces)
+        return s.pieces, _box(s.pieces)
+
+    def split_cost(
+        self,
+        predicted: Sequence[ConvexPolygon],
+        area: float,
+        centre: Sequence[float],
+        moving: bool,
+        pieces: Sequence[ConvexPolygon],
+        measured: tuple[FloatArray, float],
+        boxes: tuple[FloatArray, FloatArray] | None = None,
+    ) -> float:
+        """The cost (dimensionless, >= 0) of giving a detection (``pieces``, its centroid and
+        area ``measured``) split from a merged region to a track predicted at outline
+        ``predicted`` (area ``area``, m^2; centroid ``centre``, m): |log| of the area ratio,
+        half the |log| ratios of the boxes' width and height, 1 - IoU of the outlines (twice
+        for a static track, whose outline is its measured one), and the centroid distance in
+        units of ``match_distance`` (at most 3). ``inf``: the areas differ by more than
+        ``split_area_ratio``. ``boxes``: the two outlines' piece boxes, if known."""
+        z, d_area = measured
+        a_term = abs(math.log(max(d_area, 1e-12) / max(area, 1e-12)))
+        if a_term > self.log_split_ratio:
+            return math.inf
+        pbox, dbox = boxes if boxes is not None else (_box(predicted), _box(pieces))
+        ext = sum(
+            abs(math.log(max(wd, 1e-3) / max(wp, 1e-3)))
+            for wp, wd in zip(_extent(pbox), _extent(dbox), strict=True)
+        )
+        inter = _overlap(predicted, pieces, pbox, dbox)
+        iou = inter / max(area + d_area - inter, 1e-12)
+        dist = math.dist((float(z[0]), float(z[1])), centre) / self.match_distance
+        return a_term + 0.5 * ext + (1.0 if moving else 2.0) * (1.0 - iou) + min(dist, 3.0)
+
+    def _merges_and_splits(
+        self,
+        tracks: list[_State],
+        found: list[tuple[ConvexPolygon, ...]],
+        measured: list[tuple[FloatArray, float]],
+        boxes: Callable[[int], FloatArray],
+    ) -> tuple[list[tuple[int, int]], set[int]]:
+        """Continue, split or begin merged regions. Returns the (track, detection) pairs of
+        split regions (to be updated as matches) and the detections that are merged regions;
+        sets ``merged`` on every member of a merged region (neither updated nor missed)."""
+        index = {s.id: i for i, s in enumerate(tracks)}
+        outlines: dict[int, tuple[tuple[ConvexPolygon, ...], FloatArray]] = {}
+
+        def predicted(i: int) -> tuple[tuple[ConvexPolygon, ...], FloatArray]:
+            if i not in outlines:
+                outlines[i] = self._predicted_outline(tracks[i])
+            return outlines[i]
+
+        frac = self.merge_overlap
+        split: list[tuple[int, int]] = []
+        done_t: set[int] = set()
+        done_d: set[int] = set()
+        carried: dict[int, set[int]] = {}  # detection -> members of a merge it continues
+        for m in self._merges:
+            members = [index[t] for t in m.members if t in index]
+            dets = [
+                j
+                for j, ps in enumerate(found)
+                if not _apart(boxes(j), m.box)
+                and _held(ps, measured[j][1], m.pieces) >= frac * measured[j][1]
+            ]
+            if len(dets) == 1:
+                carried.setdefault(dets[0], set()).update(members)
+            elif len(dets) >= 2:
+                pairs = self._assign_split(tracks, members, dets, found, measured, boxes, predicted)
+                split += pairs
+                done_t.update(i for i, _ in pairs)
+                done_d.update(j for _, j in pairs)
+        # Claims: each confirmed track the detection holding its predicted centroid, or else
+        # the one holding most of its predicted outline (at least ``frac`` of it).
+        claims: dict[int, set[int]] = {j: set(v) - done_t for j, v in carried.items()}
+        in_carried = set().union(*carried.values()) if carried else set()
+        free = [j for j in range(len(found)) if j not in done_d]
+        for i, s in enumerate(tracks):
+            if not s.confirmed or i in done_t or i in in_carried:
+                continue
+            at = (s.x[0], s.x[1])
+            order = sorted(free, key=lambda j: math.dist(at, measured[j][0]))
+            best = next((j for j in order if _inside(at, found[j])), -1)
+            if best < 0:
+                ps, box = predicted(i)
+                best_f = frac
+                for j in order:
+                    f = _overlap(ps, found[j], box, boxes(j)) / max(s.area, 1e-12)
+                    if f >= best_f:
+                        best, best_f = j, f
+            if best >= 0:
+                claims.setdefault(best, set()).add(i)
+        self._merges = []
+        merged_d: set[int] = set()
+        for j, group in claims.items():
+            if j in done_d or len(group) < 2:
+                continue
+            merged_d.add(j)
+            for i in group:
+                tracks[i].merged = True
+            self._merges.append(_Merge(frozenset(tracks[i].id for i in group), found[j], boxes(j)))
+        return split, merged_d
+
+    def _assign_split(
+        self,
+        tracks: list[_State],
+        members: list[int],
+        dets: list[int],
+        found: list[tuple[ConvexPolygon, ...]],
+        measured: list[tuple[FloatArray, float]],
+        boxes: Callable[[int], FloatArray],
+        predicted: Callable[[int], tuple[tuple[ConvexPolygon, ...], FloatArray]],
+    ) -> list[tuple[int, int]]:
+        """Members of a region that split into the detections ``dets``: the pairs of least
+        total :meth:`split_cost` (pairs whose areas differ too much are never made)."""
+        members = [i for i in members if tracks[i].confirmed]
+        if not members:
+            return []
+        cost = np.full((len(members), len(dets)), _NO_PAIR)
+        for a, i in enumerate(members):
+            s = tracks[i]
+            ps, box = predicted(i)
+            for b, j in enumerate(dets):
+                c = self.split_cost(ps, s.area, (s.x[0], s.x[1]), s.moving, found[j], measured[j],
+                                    (box, boxes(j)))  # fmt: skip
+                if math.isfinite(c):
+                    cost[a, b] = c
+        rows, cols = linear_sum_assignment(cost)
+        return [(members[int(a)], dets[int(b)]) for a, b in zip(rows, cols, strict=True)
+                if cost[a, b] < _NO_PAIR]  # fmt: skip
+
+    def _restart_outside_gate(
+        self, s: _State, z: FloatArray, pieces: tuple[ConvexPolygon, ...], stamp: float
+    ) -> None:
+        """A track given a detection on a split whose centroid ``z`` lies outside its
+        filter's gate (it was predicted, unmeasured, through the merge): its position restarts
+        at ``z`` (velocity and its variance kept), so the jump is not taken as a velocity."""
+        r = self._noise(s, self._reused(s, pieces), stamp)
+        if self._innovation(s, z, r)[2] > self.gate_chi2:
+            s.x[0], s.x[1] = float(z[0]), float(z[1])
+            s.pp, s.pv = self.r_fresh, 0.0
 
     def _noise(self, s: _State, reused: bool, stamp: float) -> float:
         """The centroid's noise variance (m^2 per axis): ``measurement_sigma``^2 for a fresh

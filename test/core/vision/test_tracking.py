@@ -238,6 +238,59 @@ def test_two_obstacles_passing_close_keep_their_ids() -> None:
     assert seen == {0: {0}, 1: {1}}
 
 
+STANDING = [[1.42, 0.92], [1.58, 0.92], [1.58, 1.08], [1.42, 1.08]]  # 16 cm, at (1.5, 1.0)
+
+
+def _crossing(world: World, seconds: float) -> None:
+    """Obstacle 0 stands, obstacle 1 drives into and out of it (one region in the image for
+    seconds): the standing one keeps its first id, stays within 1 cm of where it stands and is
+    never called moving; the mover has one id whenever it is apart from it (before and after
+    the merge), never the standing one's."""
+    runs = _run(world, seconds)
+    standing_id = None
+    mover_ids: set[int] = set()
+    apart_after = 0
+    merged = False
+    for t, tracks in runs:
+        assert _finite(tracks)
+        c0, c1 = _centre(world, 0, t), _centre(world, 1, t)
+        near = [tr for tr in tracks if math.dist(tr.position, c0) < 0.01]
+        assert near, t
+        standing_id = near[0].id if standing_id is None else standing_id
+        assert standing_id in {tr.id for tr in near}, t
+        assert not any(tr.moving for tr in tracks if tr.id == standing_id), t
+        if math.dist(c0, c1) < 0.2:  # touching or overlapping in the image
+            merged = True
+            continue
+        mover = [tr for tr in tracks if math.dist(tr.position, c1) < 0.05]
+        if t > 1.0 and mover:
+            mover_ids.add(mover[0].id)
+            apart_after += merged
+    assert merged
+    assert apart_after > 30  # seen apart again after the merge
+    assert len(mover_ids) == 1, mover_ids
+    assert standing_id not in mover_ids
+
+
+def test_a_mover_driving_across_a_standing_obstacle_keeps_both_ids_and_it_standing() -> None:
+    """A 10 cm box at 6 cm/s drives across the standing box, overlapping half of it in the
+    image for 5 s."""
+    mover = [[0.85, 0.99], [0.95, 0.99], [0.95, 1.09], [0.85, 1.09]]
+    world = _world(STANDING, {"outline": mover, "motion": {"velocity": [0.06, 0.0]}})
+    _crossing(world, 16.0)
+
+
+def test_a_mover_turning_inside_a_standing_obstacle_keeps_both_ids_and_it_standing() -> None:
+    """A 10 cm box patrolling at 8 cm/s turns a corner of its path inside the standing box and
+    leaves it at a right angle: its prediction through the merge goes the old way."""
+    mover = [[0.95, 0.95], [1.05, 0.95], [1.05, 1.05], [0.95, 1.05]]
+    path = [[1.0, 1.0], [1.47, 1.0], [1.47, 1.5], [1.0, 1.5]]
+    world = _world(
+        STANDING, {"outline": mover, "motion": {"patrol": {"path": path, "speed": 0.08}}}
+    )
+    _crossing(world, 12.0)
+
+
 def test_frame_loss_keeps_ids_and_velocity() -> None:
     world = _world({"outline": BOX, "motion": {"velocity": [0.07, 0.0]}})
     runs = _run(world, 8.0, skip=lambda t: 3.0 <= t < 3.7 or (t > 5.0 and int(t * RATE) % 3 > 0))
