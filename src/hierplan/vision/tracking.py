@@ -10,8 +10,12 @@ obstacle:
   track when its area-weighted centroid is within ``match_distance`` (m) of the prediction
   and either inside the ``gate_chi2`` Mahalanobis gate of the filter's innovation or the
   prediction lies inside the detection's pieces (overlap); among those pairs the assignment
-  of least total Mahalanobis distance is taken (Hungarian). All pieces of a detection share
-  its track's id (a concave obstacle stays one id).
+  of least total Mahalanobis distance is taken (Hungarian). Confirmed tracks and detections
+  left over get a second chance on shape: a detection overlapping a track's predicted outline,
+  within ``match_distance`` and of an area within ``area_change`` of it, is paired by least
+  total :meth:`ObstacleTracker.split_cost` (the track's position restarts there if outside its
+  gate, velocity kept). All pieces of a detection share its track's id (a concave obstacle
+  stays one id).
 - **births** are confirmed by persistence: a track is reported once it was seen in at least
   ``confirm`` of its last ``window`` updates (a speck of noise seen once never is);
 - **deaths**: a confirmed track goes when missed in more than ``forget_after`` consecutive
@@ -482,6 +486,7 @@ class ObstacleTracker:
             pairs = [(int(i), int(j)) for i, j in zip(rows, cols, strict=True)
                      if cost[i, j] < _NO_PAIR]  # fmt: skip
         full = (1 << self.window) - 1
+        split += self._second_chance(tracks, found, measured, boxes, pairs, split, taken_t, taken_d)
         for i, j in split:
             self._restart_outside_gate(tracks[i], measured[j][0], found[j], stamp)
         pairs += split
@@ -660,6 +665,47 @@ class ObstacleTracker:
                     cost[a, b] = c
         rows, cols = linear_sum_assignment(cost)
         return [(members[int(a)], dets[int(b)]) for a, b in zip(rows, cols, strict=True)
+                if cost[a, b] < _NO_PAIR]  # fmt: skip
+
+    def _second_chance(
+        self,
+        tracks: list[_State],
+        found: list[tuple[ConvexPolygon, ...]],
+        measured: list[tuple[FloatArray, float]],
+        boxes: Callable[[int], FloatArray],
+        pairs: list[tuple[int, int]],
+        split: list[tuple[int, int]],
+        taken_t: set[int],
+        taken_d: set[int],
+    ) -> list[tuple[int, int]]:
+        """Confirmed tracks and detections left unpaired by the gated assignment, paired by
+        least total :meth:`split_cost` where the detection overlaps the track's predicted
+        outline, its centroid lies within ``match_distance`` of the prediction and the areas
+        agree within ``area_change`` (a track whose prediction ran off its obstacle, e.g. on
+        reused outlines through a turn, is not replaced by a new id)."""
+        used_t = {i for i, _ in pairs} | {i for i, _ in split} | taken_t
+        used_d = {j for _, j in pairs} | {j for _, j in split} | taken_d
+        left_t = [i for i, s in enumerate(tracks) if s.confirmed and i not in used_t]
+        left_d = [j for j in range(len(found)) if j not in used_d]
+        if not left_t or not left_d:
+            return []
+        cost = np.full((len(left_t), len(left_d)), _NO_PAIR)
+        same = math.log1p(self.area_change)
+        for a, i in enumerate(left_t):
+            s = tracks[i]
+            ps, box = self._predicted_outline(s)
+            for b, j in enumerate(left_d):
+                z, area = measured[j]
+                if math.dist((float(z[0]), float(z[1])), (s.x[0], s.x[1])) > self.match_distance:
+                    continue
+                if abs(math.log(max(area, 1e-12) / max(s.area, 1e-12))) > same:
+                    continue
+                if _overlap(ps, found[j], box, boxes(j)) <= 0.0:
+                    continue
+                cost[a, b] = self.split_cost(ps, s.area, (s.x[0], s.x[1]), s.moving, found[j],
+                                             measured[j], (box, boxes(j)))  # fmt: skip
+        rows, cols = linear_sum_assignment(cost)
+        return [(left_t[int(a)], left_d[int(b)]) for a, b in zip(rows, cols, strict=True)
                 if cost[a, b] < _NO_PAIR]  # fmt: skip
 
     def _restart_outside_gate(

@@ -159,6 +159,29 @@ def test_an_outline_that_changes_area_keeps_the_filter_and_its_outline() -> None
         assert math.hypot(*track.velocity) < 1e-3
 
 
+def test_a_mover_turning_while_its_outline_is_reused_keeps_its_id() -> None:
+    """The detector reuses a 5 cm mover's outline (its dark mask did not change) for 12 frames
+    while the mover turns from +x to +y at 9 cm/s; the prediction runs on in +x, outside the
+    next fresh outline and 5 cm from its centroid."""
+    tr = ObstacleTracker()
+    rng = np.random.default_rng(5)
+    speed, half = 0.09, 0.025
+    for k in range(60):
+        x = 1.0 + speed * k / RATE + rng.normal(0, 5e-4)
+        tr.update([_square(x, 1.0, half)], stamp=k / RATE)
+    (track,) = tr.tracks()
+    assert track.moving
+    corner = 1.0 + speed * 59 / RATE
+    held = _square(corner, 1.0, half)
+    for k in range(60, 72):
+        tr.update([held], stamp=k / RATE)
+    for k in range(72, 90):
+        up = speed * (k - 59) / RATE
+        tr.update([_square(corner + rng.normal(0, 5e-4), 1.0 + up, half)], stamp=k / RATE)
+        assert [t.id for t in tr.tracks()] == [track.id], k
+    assert math.dist(tr.tracks()[0].position, (corner, 1.0 + speed * 30 / RATE)) < 0.005
+
+
 @pytest.mark.parametrize(
     ("kwargs", "match"),
     [
@@ -168,6 +191,8 @@ def test_an_outline_that_changes_area_keeps_the_filter_and_its_outline() -> None
         ({"miss_timeout": -0.1}, "miss_timeout"),
         ({"moving_chi2": 5.0, "static_chi2": 6.0}, "static_chi2"),
         ({"confirm": 4, "window": 3}, "confirm"),
+        ({"merge_overlap": 0.0}, "merge_overlap"),
+        ({"split_area_ratio": 1.0}, "split_area_ratio"),
     ],
 )
 def test_bad_parameters_are_named(kwargs: dict[str, float], match: str) -> None:
