@@ -14,7 +14,7 @@ obstacle:
   left over get a second chance on shape: a detection overlapping a track's predicted outline,
   within ``match_distance`` and of an area within ``area_change`` of it, is paired by least
   total :meth:`ObstacleTracker.split_cost` (the track's position restarts there if outside its
-  gate, velocity kept). All pieces of a detection share its track's id (a concave obstacle
+  gate, as on a split). All pieces of a detection share its track's id (a concave obstacle
   stays one id).
 - **births** are confirmed by persistence: a track is reported once it was seen in at least
   ``confirm`` of its last ``window`` updates (a speck of noise seen once never is);
@@ -24,18 +24,17 @@ obstacle:
   lies inside some detection (two obstacles merged in the image) is not missed;
 - **merges and splits**: a detection claimed by two or more confirmed tracks (a track claims
   the detection holding its predicted centroid, or else the one holding most of its predicted
-  outline, at least ``merge_overlap`` of it) is one region of several
-  obstacles. It updates none of their filters, outlines or moving / static decisions; each
-  member lives on its prediction (a static track: its last outline, unmoved; a moving one: its
-  filter) and is not missed. The merge lasts while exactly one detection comes from the last
-  merged region (pieces holding at least ``merge_overlap`` of its area have their centroids
-  inside it). When two or more do,
-  the region split: the members and those detections are assigned by least total shape cost
-  (:meth:`ObstacleTracker.split_cost`: outline area, bounding-box extent, overlap with each
-  member's predicted outline, distance from its predicted centroid), area within a factor
-  ``split_area_ratio``. A member whose split detection is outside its filter's gate restarts
-  its position there (velocity kept). Members left over, and other tracks, go through the
-  association above;
+  outline, at least ``merge_overlap`` of it) is one region of several obstacles. It updates
+  none of their filters, outlines or moving / static decisions; each member lives on its
+  prediction (a static track: its last outline, unmoved; a moving one: its filter) and is not
+  missed. The merge lasts while exactly one detection comes from the last merged region
+  (pieces holding at least ``merge_overlap`` of its area have their centroids inside it).
+  When two or more do, the region split: the members and those detections are assigned by
+  least total shape cost (:meth:`ObstacleTracker.split_cost`: outline area, bounding-box
+  extent, overlap with each member's predicted outline, distance from its predicted
+  centroid), area within a factor ``split_area_ratio``. A member whose split detection is
+  outside its filter's gate restarts its position there (velocity kept, its variance reset to
+  the prior). Members left over, and other tracks, go through the association above;
 - **filter**: per track the state (x, y, vx, vy) in ``map`` with a constant-velocity model,
   white acceleration noise of spectral density ``accel_noise``^2 (m^2/s^3), and the centroid as
   the measurement. Its noise is ``measurement_sigma`` (m, per axis) for a freshly measured
@@ -712,12 +711,15 @@ class ObstacleTracker:
         self, s: _State, z: FloatArray, pieces: tuple[ConvexPolygon, ...], stamp: float
     ) -> None:
         """A track given a detection on a split whose centroid ``z`` lies outside its
-        filter's gate (it was predicted, unmeasured, through the merge): its position restarts
-        at ``z`` (velocity and its variance kept), so the jump is not taken as a velocity."""
+        filter's gate (it was predicted, unmeasured, through a merge or a turn): its position
+        restarts at ``z`` and its velocity's variance at least at the prior ``max_speed``^2
+        (the mean kept), so the jump is not taken as a velocity and the next measurements
+        teach the filter its velocity as they would a new track's."""
         r = self._noise(s, self._reused(s, pieces), stamp)
         if self._innovation(s, z, r)[2] > self.gate_chi2:
             s.x[0], s.x[1] = float(z[0]), float(z[1])
             s.pp, s.pv = self.r_fresh, 0.0
+            s.vv = max(s.vv, self.max_speed**2)
 
     def _noise(self, s: _State, reused: bool, stamp: float) -> float:
         """The centroid's noise variance (m^2 per axis): ``measurement_sigma``^2 for a fresh
