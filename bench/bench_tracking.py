@@ -10,7 +10,11 @@ localiser node runs it. Per scene the truth comes from ``World.obstacles_at``.
 
 Reported: the velocity error of the moving obstacles' tracks, p50 / p95 (all frames once the
 track is confirmed, and away from the motion's corners / bounces / stops: the truth velocity
-constant within +-0.5 s); id switches (a truth obstacle's nearest track changing id); frames
+constant within +-0.5 s); id switches (a truth obstacle's nearest track changing id), counted
+two ways: over every frame (while two obstacles are one region in the image the nearest track
+of one may be the other's, which kept its id) and over the frames in which the obstacle is at
+least ``APART`` from every other one (its id then against its id when last apart: the ids
+that survive a merge and split); frames
 in which a never-moving obstacle was called moving (target 0) and how many such obstacles;
 time from a mover's first confirmed track to it being called moving; frames/s of the node path
 (localise + track, wall and CPU) and the tracker's own share (ms per frame).
@@ -29,6 +33,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import shapely
 
 from hierplan.errors import HierplanError
 from hierplan.vision import Localiser, Renderer, RenderOptions, default_calibration
@@ -39,6 +44,9 @@ OUT = Path(__file__).resolve().parents[1] / "out" / "bench" / "tracking.json"
 FIELD = (3.6576, 2.4384)
 RATE = 30.0
 START = (0.25, 0.25, 0.0)
+#: Least gap (m) between two obstacles' true outlines for them to be apart in the image (the
+#: 320 x 240 camera's pixel is 1.1 cm on this field, blurred by 0.7 px).
+APART = 0.03
 
 
 def _polygon(rng: np.random.Generator, cx: float, cy: float, size: float) -> list[list[float]]:
@@ -133,6 +141,20 @@ def _steady(world: World, oid: int, t: float) -> bool:
     )
 
 
+def _apart(world: World, t: float) -> set[int]:
+    """The obstacles present at ``t`` whose true outlines are at least ``APART`` from every
+    other obstacle's."""
+    shapes = {
+        oid: shapely.union_all([shapely.Polygon(p.vertices) for p in poly.pieces])
+        for oid, poly in world.obstacles_at(t)
+    }
+    return {
+        a
+        for a, sa in shapes.items()
+        if all(a == b or sa.distance(sb) >= APART for b, sb in shapes.items())
+    }
+
+
 def run_scene(world: World, seconds: float, seed: int) -> dict[str, Any]:
     """Render, localise and track one scene; the per-scene measures."""
     cal = default_calibration(world.field_size, 320, 240, 0.0)
@@ -157,7 +179,9 @@ def run_scene(world: World, seconds: float, seed: int) -> dict[str, Any]:
     vel_all: list[float] = []
     vel_steady: list[float] = []
     last_id: dict[int, int] = {}
+    last_apart_id: dict[int, int] = {}
     switches = 0
+    switches_apart = 0
     false_frames = 0
     false_obstacles: set[int] = set()
     static_frames = 0
@@ -175,6 +199,7 @@ def run_scene(world: World, seconds: float, seed: int) -> dict[str, Any]:
         frames += 1
         if out.tracks is None:
             continue
+        apart = _apart(world, t)
         for oid, _ in world.obstacles_at(t):
             c = _centre(world, oid, t)
             near = [tr for tr in out.tracks if math.dist(tr.position, c) < 0.05]
@@ -184,6 +209,10 @@ def run_scene(world: World, seconds: float, seed: int) -> dict[str, Any]:
             if oid in last_id and last_id[oid] != tr.id:
                 switches += 1
             last_id[oid] = tr.id
+            if oid in apart:
+                if oid in last_apart_id and last_apart_id[oid] != tr.id:
+                    switches_apart += 1
+                last_apart_id[oid] = tr.id
             if oid in moving_ids:
                 v = _velocity(world, oid, t)
                 first_seen.setdefault(oid, t)
@@ -219,6 +248,7 @@ def run_scene(world: World, seconds: float, seed: int) -> dict[str, Any]:
         "vel_all": vel_all,
         "vel_steady": vel_steady,
         "switches": switches,
+        "switches_apart": switches_apart,
         "false_frames": false_frames,
         "false_obstacles": len(false_obstacles),
         "static_obstacles": len(set(world.outline_ids) - set(moving_ids)),
@@ -245,7 +275,8 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         runs.append(r)
         p95 = np.percentile(r["vel_steady"], 95) * 1000 if r["vel_steady"] else math.nan
         print(f"  seed {s}: steady velocity error p95 {p95:.1f} mm/s, id switches "
-              f"{r['switches']}, false moving frames {r['false_frames']}", flush=True)  # fmt: skip
+              f"{r['switches']} (apart {r['switches_apart']}), false moving frames "
+              f"{r['false_frames']}", flush=True)  # fmt: skip
     va = np.array([e for r in runs for e in r["vel_all"]]) * 1000
     vs = np.array([e for r in runs for e in r["vel_steady"]]) * 1000
     tc = np.array([x for r in runs for x in r["to_classify"]])
@@ -263,6 +294,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
             "p95": float(np.percentile(vs, 95)),
         },
         "id_switches": sum(r["switches"] for r in runs),
+        "id_switches_apart": sum(r["switches_apart"] for r in runs),
         "false_moving_frames": sum(r["false_frames"] for r in runs),
         "static_frames": sum(r["static_frames"] for r in runs),
         "false_moving_obstacles": sum(r["false_obstacles"] for r in runs),
@@ -286,7 +318,8 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     )
     print(f"| velocity error, away from corners/bounces/stops (p50 / p95) | "
           f"{s_['p50']:.1f} / {s_['p95']:.1f} mm/s |")  # fmt: skip
-    print(f"| id switches | {summary['id_switches']} |")
+    print(f"| id switches (nearest track, every frame) | {summary['id_switches']} |")
+    print(f"| id switches (apart from other obstacles) | {summary['id_switches_apart']} |")
     print(f"| static obstacles called moving | {summary['false_moving_obstacles']} of "
           f"{summary['static_obstacles']} ({summary['false_moving_frames']} of "
           f"{summary['static_frames']} frames) |")  # fmt: skip
