@@ -41,13 +41,18 @@ def assert_same_rosbags(expected: Any, actual: Any, path: str = "msg") -> None:
         for field in expected.get_fields_and_field_types():
             assert_same_rosbags(getattr(expected, field), getattr(actual, field), f"{path}.{field}")
         return
-    if isinstance(expected, list | tuple) or hasattr(expected, "tolist"):
+    # Sequences and arrays element-wise; a numpy scalar (an element of a fixed-size array,
+    # which has tolist too but no length) as the number it is.
+    if isinstance(expected, list | tuple) or (
+        hasattr(expected, "tolist") and getattr(expected, "ndim", 1) > 0
+    ):
         exp, act = list(expected), list(actual)
         assert len(exp) == len(act), f"{path}: length {len(act)} != {len(exp)}"
         for i, (e, a) in enumerate(zip(exp, act, strict=True)):
             assert_same_rosbags(e, a, f"{path}[{i}]")
         return
-    if isinstance(expected, float):
+    if isinstance(expected, float) or getattr(expected, "dtype", None) is not None:
+        expected = float(expected)
         assert abs(expected - float(actual)) <= 1e-6 * max(1.0, abs(expected)), path
         return
     assert expected == actual, f"{path}: {actual!r} != {expected!r}"

@@ -355,7 +355,9 @@ def test_a_late_pose_brakes_along_the_trajectory_and_a_fresh_one_drives_on(
     # before pose_timeout; a fresh pose then solves and drives on.
     from hierplan.kinematics import Pose2D, step
 
-    f = _fresh(follower)
+    # A long pose_timeout: the brake alone must bring the robot to rest (with the defaults
+    # pose_timeout, 0.5 s, ends it by halting at about the same time).
+    f = _fresh(follower, pose_timeout=1.0)
     f.on_plan(L_SETS, L_WAYPOINTS, plan_id=1)
     pose = Pose2D(0.3, 0.3, 0.0)
     t, last = 0.0, -1.0
