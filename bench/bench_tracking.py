@@ -119,10 +119,7 @@ def _scene(rng: np.random.Generator, seconds: float) -> World:
 
 
 def _centre(world: World, oid: int, t: float) -> np.ndarray:
-    poly = dict(world.obstacles_at(t))[oid]
-    a = np.array([p.area for p in poly.pieces])
-    c = np.array([p.centroid for p in poly.pieces])
-    return np.asarray((c * a[:, None]).sum(axis=0) / a.sum())
+    return np.asarray(dict(world.obstacles_at(t))[oid].centroid)
 
 
 def _velocity(world: World, oid: int, t: float) -> np.ndarray:

@@ -129,3 +129,14 @@ def test_pieces_cover_any_simple_polygon_exactly(verts: list[list[float]]) -> No
         assert shapely.Polygon(poly.vertices).area - outline.area <= 1e-3 * outline.length
         return
     assert_exact_cover(poly, verts)
+
+
+def test_an_outline_centroid_is_its_pieces_area_weighted_centroid() -> None:
+    ell = SimplePolygon.from_vertices(L_SHAPE)
+    assert len(ell.pieces) > 1
+    a = np.array([p.area for p in ell.pieces])
+    c = np.array([p.centroid for p in ell.pieces])
+    np.testing.assert_allclose(ell.centroid, (c * a[:, None]).sum(axis=0) / a.sum(), atol=1e-12)
+    np.testing.assert_allclose(
+        ell.translated(0.5, -1.0).centroid, ell.centroid + np.array([0.5, -1.0])
+    )

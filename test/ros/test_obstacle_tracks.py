@@ -55,8 +55,7 @@ def test_a_moving_box_is_published_moving_with_its_velocity_and_a_triangle_stand
     epoch = stamp_to_seconds(epoch_msg)
 
     def centre(oid: int, tau: float) -> tuple[float, float]:
-        poly = dict(world.obstacles_at(tau))[oid]
-        c = poly.pieces[0].centroid
+        c = dict(world.obstacles_at(tau))[oid].centroid
         return float(c[0]), float(c[1])
 
     def settled() -> list[TrackedObstacleArray]:

@@ -17,6 +17,7 @@ from hierplan.geometry.errors import PolygonError
 
 __all__ = [
     "ConvexPolygon",
+    "area_centroid",
     "edge_distances",
     "halfplanes",
     "is_convex",
@@ -74,6 +75,16 @@ def signed_area(vertices: ArrayLike) -> float:
     v = np.asarray(vertices, dtype=np.float64)
     x, y = v[:, 0], v[:, 1]
     return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))
+
+
+def area_centroid(vertices: ArrayLike) -> FloatArray:
+    """Return the area centroid (m) of a simple polygon's vertex loop (either orientation)."""
+    v = np.asarray(vertices, dtype=np.float64)
+    x, y = v[:, 0], v[:, 1]
+    xn, yn = np.roll(x, -1), np.roll(y, -1)
+    c = x * yn - xn * y
+    a = 0.5 * c.sum()
+    return np.array([((x + xn) * c).sum() / (6 * a), ((y + yn) * c).sum() / (6 * a)])
 
 
 def _turns(v: FloatArray) -> FloatArray:
@@ -197,12 +208,7 @@ class ConvexPolygon:
     @cached_property
     def centroid(self) -> FloatArray:
         """Area centroid (m; computed once per polygon: the polygon is immutable)."""
-        v = self.vertices
-        x, y = v[:, 0], v[:, 1]
-        xn, yn = np.roll(x, -1), np.roll(y, -1)
-        c = x * yn - xn * y
-        a = 0.5 * c.sum()
-        out = np.array([((x + xn) * c).sum() / (6 * a), ((y + yn) * c).sum() / (6 * a)])
+        out = area_centroid(self.vertices)
         out.setflags(write=False)  # shared by every caller
         return out
 

@@ -17,6 +17,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 import shapely
@@ -25,6 +26,7 @@ from numpy.typing import ArrayLike, NDArray
 from hierplan.geometry.errors import PolygonError
 from hierplan.geometry.polygon import (
     ConvexPolygon,
+    area_centroid,
     edge_distances,
     is_convex,
     signed_area,
@@ -208,6 +210,13 @@ class SimplePolygon:
     def area(self) -> float:
         """Area in m^2 (positive)."""
         return signed_area(self.vertices)
+
+    @cached_property
+    def centroid(self) -> FloatArray:
+        """Area centroid (m) of the outline (that of its pieces together; computed once)."""
+        out = area_centroid(self.vertices)
+        out.setflags(write=False)  # shared by every caller
+        return out
 
     def contains(self, point: ArrayLike, tol: float = 1e-9) -> bool:
         """Whether ``point`` (m) lies inside or within ``tol`` metres of a piece."""

@@ -519,10 +519,7 @@ class _Camera:
         later = dict(self.world.obstacles_at(now + h))
         moving = self.world.moving_ids
         for oid, poly in self.world.obstacles_at(now):
-            c = np.asarray(poly.pieces[0].centroid) if len(poly.pieces) == 1 else None
-            if c is None:
-                a = np.array([p.area for p in poly.pieces])
-                c = (np.array([p.centroid for p in poly.pieces]) * a[:, None]).sum(0) / a.sum()
+            c = poly.centroid
             near = [t for t in tracks if math.dist(t.position, c) < 0.05]
             if not near:
                 continue
@@ -530,7 +527,7 @@ class _Camera:
             if oid not in moving:
                 self.false_moving += int(track.moving)
                 continue
-            shift = later[oid].pieces[0].centroid - poly.pieces[0].centroid
+            shift = later[oid].centroid - c
             velocity = shift / h
             if float(np.hypot(*velocity)) > 0.0:  # a waypoint mover may be at rest
                 self.velocity_errors.append(math.dist(track.velocity, velocity))
