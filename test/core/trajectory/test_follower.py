@@ -236,7 +236,8 @@ def test_a_pivot_stays_inside_the_set_and_turns_towards_the_waypoint() -> None:
 
 
 def test_bad_rules_are_refused_by_name() -> None:
-    for kw in ({"pose_timeout": 0.0}, {"stuck_time": -1.0}, {"jump_slack": math.nan}):
+    for kw in ({"pose_timeout": 0.0}, {"stuck_time": -1.0}, {"jump_slack": math.nan},
+               {"brake_after": -0.1}, {"retry_interval": math.inf}):  # fmt: skip
         with pytest.raises(PlanInputError, match=next(iter(kw))):
             FollowerConfig(**kw).validate()  # type: ignore[arg-type]
     with pytest.raises(PlanInputError, match="period"):
